@@ -1,0 +1,41 @@
+# Quick start: `make demo` and `make test`. Both create .venv when it is missing.
+PY ?= python3
+VENV := .venv
+VPY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test test-all install bench clean
+
+$(STAMP): setup.py requirements/dev.txt
+	@test -x $(VPY) || $(PY) -m venv $(VENV)
+	@# torch first, pinned: an open spec would download a multi-GB CUDA build.
+	@$(VPY) -c "import torch" 2>/dev/null || $(VPY) -m pip install -q torch==2.13.0
+	$(VPY) -m pip install -q -r requirements/dev.txt
+	$(VPY) -m pip install -q --no-deps -e .
+	$(VPY) -m pip check
+	@# open3d needs libusb at import time; install it when we can, otherwise say what is missing.
+	@if ! $(VPY) -c "import open3d" >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
+	    (apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1 || (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1)) || true; \
+	  fi; \
+	  $(VPY) -c "import open3d" >/dev/null 2>&1 || echo "note: open3d does not import (install the Debian package libusb-1.0-0); open3d features and their tests are skipped"; \
+	fi
+	@touch $(STAMP)
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(VPY) tools/demo.py
+
+test: $(STAMP)
+	$(VPY) -m pytest -q tests
+
+test-all: $(STAMP)
+	$(VPY) -m pytest -q tests --runslow
+
+bench: $(STAMP)
+	$(VPY) -m pip install -q -r requirements/bench.txt
+	$(VPY) tools/benchmark.py all
+
+clean:
+	rm -rf $(VENV) build *.egg-info

@@ -1,0 +1,5 @@
+"""Models: backbones, necks, heads, detectors, losses and the 2D-laser sub-zoo.
+
+Importing this package imports every module that registers a part.
+"""
+from . import backbones, necks, heads, detectors, losses, lidar2d  # noqa: F401
