@@ -1,0 +1,125 @@
+"""Shared benchmark helpers: timing medians, memory of saved tensors, machine info, docs writer."""
+from __future__ import annotations
+
+import os
+import platform
+import re
+import statistics
+import subprocess
+import time
+from typing import Callable, Dict, List
+
+import torch
+
+REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BENCH_MD = os.path.join(REPO, "docs", "benchmarks.md")
+
+
+def sync(device=None) -> None:
+    if torch.cuda.is_available() and (device is None or torch.device(device).type == "cuda"):
+        torch.cuda.synchronize()
+
+
+def median_time(fn: Callable[[], object], repeat: int = 5, warmup: int = 1, device=None) -> float:
+    """Median wall time of ``fn()`` in seconds over ``repeat`` runs after ``warmup`` runs."""
+    for _ in range(warmup):
+        fn()
+    sync(device)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        sync(device)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+class SavedTensorBytes:
+    """Context manager counting bytes that autograd saves for backward (unique storages)."""
+
+    def __init__(self):
+        self.bytes = 0
+        self._seen = set()
+
+    def _pack(self, t: torch.Tensor):
+        try:
+            key = (t.untyped_storage().data_ptr(), t.untyped_storage().nbytes())
+        except RuntimeError:
+            key = (id(t), t.numel() * t.element_size())
+        if key not in self._seen:
+            self._seen.add(key)
+            self.bytes += key[1]
+        return t
+
+    def __enter__(self):
+        self._ctx = torch.autograd.graph.saved_tensors_hooks(self._pack, lambda t: t)
+        self._ctx.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        self._ctx.__exit__(*exc)
+        return False
+
+
+def machine_info() -> Dict[str, str]:
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    info = dict(cpu=cpu, cores=str(os.cpu_count()), threads=str(torch.get_num_threads()),
+                torch=torch.__version__, python=platform.python_version())
+    if torch.cuda.is_available():
+        info["gpu"] = torch.cuda.get_device_name(0)
+    try:
+        info["commit"] = subprocess.check_output(["git", "rev-parse", "--short", "HEAD"], cwd=REPO,
+                                                 stderr=subprocess.DEVNULL, text=True).strip()
+    except (OSError, subprocess.CalledProcessError):
+        pass
+    return info
+
+
+def markdown_table(rows: List[Dict[str, object]], columns: List[str] = None) -> str:
+    if not rows:
+        return "(no rows)\n"
+    columns = columns or list(rows[0].keys())
+    def fmt(v):
+        if isinstance(v, float):
+            return f"{v:.4g}"
+        return "" if v is None else str(v)
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(r.get(c)) for c in columns) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def write_section(title: str, body: str, command: str) -> None:
+    """Replace (or append) the ``## title`` section of docs/benchmarks.md with ``body``.
+
+    The section records the command and the machine so every number can be reproduced.
+    """
+    info = machine_info()
+    header = (f"## {title}\n\nCommand: `{command}`  \nMachine: {info['cpu']}, {info['cores']} cores, "
+              f"{info['threads']} torch threads, torch {info['torch']}"
+              + (f", GPU {info['gpu']}" if "gpu" in info else "")
+              + (f", commit {info['commit']}" if "commit" in info else "")
+              + f", {time.strftime('%Y-%m-%d')}\n\n")
+    section = header + body.rstrip() + "\n\n"
+    text = ""
+    if os.path.exists(BENCH_MD):
+        with open(BENCH_MD) as f:
+            text = f.read()
+    if not text:
+        text = "# Benchmarks\n\nEvery number below comes from the command printed with it. Timings are medians.\n\n"
+    pattern = re.compile(rf"^## {re.escape(title)}\n.*?(?=^## |\Z)", re.S | re.M)
+    if pattern.search(text):
+        text = pattern.sub(lambda m: section, text)
+    else:
+        text = text.rstrip() + "\n\n" + section
+    tmp = BENCH_MD + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, BENCH_MD)
