@@ -1,1 +1,4 @@
-"""selfsup."""
+"""Self-supervised 2D-laser training from a calibrated camera (thesis chapter 5)."""
+from . import robust_losses  # noqa: F401  (registers LOSSES)
+from .pseudo_labels import (PseudoLabelConfig, generate_pseudo_labels, pseudo_label_targets,  # noqa: F401
+                            select_boxes, estimate_centers, background_mask, project_points, label_rates)
