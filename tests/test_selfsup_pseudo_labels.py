@@ -60,7 +60,8 @@ def test_centre_estimated_within_10cm(frame):
     assert not out.background[near_person].any()
     side = (angles.abs() > math.radians(30)) & (angles.abs() < math.radians(44))  # in view, off the box
     assert out.background[side].all()
-    assert not out.background[angles.abs() > math.radians(45.1)].any()          # outside the camera view
+    edge = angles.abs() >= math.radians(44.99)       # projects onto u = W: outside the image
+    assert edge.sum() == 1 and not out.background[edge].any()
 
 
 def test_background_only_box_gives_no_label(frame):
