@@ -2,20 +2,7 @@
 import pytest
 import torch
 
-from lidar3d.study.late_fusion import Detections, LateFusion, distance_nms
-
-
-def test_distance_nms_matches_brute_force():
-    g = torch.Generator().manual_seed(0)
-    for _ in range(20):
-        c = torch.rand(30, 2, generator=g) * 4
-        s = torch.rand(30, generator=g)
-        keep = set(distance_nms(c, s, 0.5).tolist())
-        ref = []
-        for i in s.argsort(descending=True).tolist():
-            if all(float((c[i] - c[j]).norm()) >= 0.5 for j in ref):
-                ref.append(i)
-        assert keep == set(ref)
+from lidar3d.study.late_fusion import Detections, LateFusion
 
 
 def test_fusion_matches_and_reweights():

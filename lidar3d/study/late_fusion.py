@@ -4,8 +4,8 @@ Detections of detector A (e.g. DR-SPAAM on the 2D laser) and detector B (e.g. Ce
 LiDAR) are matched one-to-one by BEV centre distance (Hungarian assignment, pairs farther than
 ``match_radius`` are not matched). A matched pair becomes one detection at the score-weighted mean
 centre with a fused score; an unmatched detection keeps its position and its score times the
-detector's ``unmatched_weight`` (the other sensor saw nothing there). A final distance NMS removes
-duplicates inside each detector's own output. Boxes, when given, come from detector B where it took
+detector's ``unmatched_weight`` (the other sensor saw nothing there). A final distance (circle)
+NMS removes duplicates inside each detector's own output. Boxes, when given, come from detector B where it took
 part (3D boxes are better than boxes lifted from a 2D scan), otherwise from A.
 """
 from __future__ import annotations
@@ -15,6 +15,8 @@ from typing import Optional, Tuple
 
 import numpy as np
 import torch
+
+from ..ops.boxes import circle_nms
 
 
 @dataclass
@@ -31,21 +33,6 @@ class Detections:
             self.boxes = torch.as_tensor(self.boxes, dtype=torch.float32).reshape(-1, 7)
         if self.centers.shape[0] != self.scores.shape[0]:
             raise ValueError(f"Detections: {self.centers.shape[0]} centres but {self.scores.shape[0]} scores")
-
-
-def distance_nms(centers: torch.Tensor, scores: torch.Tensor, radius: float) -> torch.Tensor:
-    """Indices kept by greedy distance NMS: the most confident of detections closer than ``radius``."""
-    if centers.shape[0] == 0:
-        return torch.zeros(0, dtype=torch.long, device=centers.device)
-    order = scores.argsort(descending=True)
-    close = torch.cdist(centers[order], centers[order]) < radius            # [K, K]
-    keep = torch.ones(len(order), dtype=torch.bool, device=centers.device)
-    # A detection is suppressed by any kept, more confident one; one pass over K (K is small: persons
-    # per frame), each step a vector operation.
-    for i in range(len(order)):
-        if keep[i]:
-            keep[i + 1:] &= ~close[i, i + 1:]
-    return order[keep]
 
 
 def fuse_scores(sa: torch.Tensor, sb: torch.Tensor, mode: str) -> torch.Tensor:
@@ -99,5 +86,5 @@ class LateFusion:
             mb = b.boxes[ib_t].clone()
             mb[:, :2] = matched_c
             boxes = torch.cat([mb, a.boxes[only_a], b.boxes[only_b]])
-        keep = distance_nms(centers, scores, self.nms_radius)
+        keep = circle_nms(centers, scores, self.nms_radius)
         return Detections(centers[keep], scores[keep], None if boxes is None else boxes[keep])
