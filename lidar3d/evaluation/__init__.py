@@ -1,1 +1,2 @@
 """evaluation."""
+from . import seg_metric  # noqa: F401

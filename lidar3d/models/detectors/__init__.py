@@ -1,1 +1,2 @@
 """models/detectors."""
+from . import segmentor  # noqa: F401

@@ -1,1 +1,2 @@
 """models/heads."""
+from . import seg_head  # noqa: F401
