@@ -1,0 +1,51 @@
+#!/usr/bin/env python
+"""Evaluate a checkpoint on the test split (``test_dataloader``/``test_evaluator``, default: the val ones).
+
+    python tools/test.py CONFIG CHECKPOINT [--cfg-options k=v ...] [--out metrics.json] [--device cpu]
+    torchrun --nproc_per_node=N tools/test.py CONFIG CHECKPOINT     # predictions gathered from all ranks
+
+Prints the metrics as JSON and, with ``--out``, writes them to that file.
+"""
+import argparse
+import json
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+def parse_args(argv=None):
+    p = argparse.ArgumentParser(description="Evaluate a lidar3d checkpoint.")
+    p.add_argument("config", help="config file (.py or .yaml)")
+    p.add_argument("checkpoint", help="checkpoint file (.pth)")
+    p.add_argument("--cfg-options", nargs="+", default=[], metavar="KEY=VALUE", help="override config keys")
+    p.add_argument("--out", help="write the metrics as JSON to this file")
+    p.add_argument("--work-dir", help="work dir (default: cfg.work_dir or work_dirs/<config name>)")
+    p.add_argument("--device", help="cuda, cuda:K or cpu (default: cuda when available)")
+    return p.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    from lidar3d.config import Config
+    from lidar3d.engine import Runner
+    from lidar3d.engine.dist import is_main_process
+
+    cfg = Config.fromfile(args.config)
+    cfg.merge_from_dotlist(args.cfg_options)
+    if args.work_dir:
+        cfg.work_dir = args.work_dir
+    runner = Runner.from_cfg(cfg, device=args.device)
+    metrics = runner.test(args.checkpoint)
+    if is_main_process():
+        text = json.dumps(metrics, indent=2)
+        print(text)
+        if args.out:
+            os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
+            with open(args.out, "w") as f:
+                f.write(text + "\n")
+    return metrics
+
+
+if __name__ == "__main__":
+    main()
