@@ -1,2 +1,3 @@
 """models/heads."""
 from . import seg_head  # noqa: F401
+from . import center_head  # noqa: F401
