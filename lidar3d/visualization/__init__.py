@@ -1,1 +1,1 @@
-"""visualization."""
+"""Visualization: headless matplotlib plots of samples (BEV PNGs). Matplotlib is imported lazily."""

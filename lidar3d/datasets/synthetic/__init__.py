@@ -1,1 +1,2 @@
-"""datasets/synthetic."""
+"""Synthetic worlds: seeded simulators that produce samples in the real loaders' format."""
+from .sim2d_laser import Sim2DLaser  # noqa: F401
