@@ -1,2 +1,3 @@
 """evaluation."""
 from . import seg_metric  # noqa: F401
+from . import box_ap  # noqa: F401
