@@ -86,7 +86,7 @@ def parse_losses(losses: Dict[str, Any]) -> Tuple[torch.Tensor, Dict[str, torch.
 class Runner:
     """The training / evaluation loop. Build with :meth:`from_cfg`; the constructor takes the parts."""
 
-    def __init__(self, model: nn.Module, work_dir: str, cfg: Optional[dict] = None,
+    def __init__(self, model: Any, work_dir: str, cfg: Optional[dict] = None,
                  train_dataloader: Optional[dict] = None, val_dataloader: Optional[dict] = None,
                  test_dataloader: Optional[dict] = None, val_evaluator: Any = None, test_evaluator: Any = None,
                  optimizer: Optional[dict] = None, scheduler: Any = None, train_cfg: Optional[dict] = None,
@@ -151,7 +151,7 @@ class Runner:
         work_dir = cfg.get("work_dir") or os.path.join(
             "work_dirs", os.path.splitext(os.path.basename(cfg.filename))[0] if cfg.filename else "run")
         runner = cls(
-            model=build(cfg.model.to_dict(), MODELS), work_dir=work_dir, cfg=cfg,
+            model=cfg.model.to_dict(), work_dir=work_dir, cfg=cfg,
             train_dataloader=_maybe_dict(cfg.get("train_dataloader")),
             val_dataloader=_maybe_dict(cfg.get("val_dataloader")),
             test_dataloader=_maybe_dict(cfg.get("test_dataloader")),
@@ -255,6 +255,12 @@ class Runner:
         if self._val_evaluator is None and self._val_evaluator_cfg is not None:
             self._val_evaluator = self.build_evaluator(self._val_evaluator_cfg, "val_evaluator")
         return getattr(self._val_evaluator[0], "primary", "") if self._val_evaluator else ""
+
+    def metric_rule(self, key: str) -> str:
+        """'greater' or 'less': whether a larger value of metric ``key`` is better."""
+        if key == self.primary_metric:
+            return getattr(self._val_evaluator[0], "primary_rule", "greater")
+        return "less" if any(w in key.lower() for w in ("loss", "err", "mse", "mae")) else "greater"
 
     # ------------------------------------------------------------------ small helpers
     @property

@@ -15,6 +15,8 @@ class BaseMetric:
 
     #: name of the headline value in ``compute()``'s dict (used for best-checkpoint selection)
     primary: str = ""
+    #: 'greater' when a larger primary value is better (AP, mIoU), 'less' otherwise (an error)
+    primary_rule: str = "greater"
 
     def __init__(self):
         self.results: List[Any] = []

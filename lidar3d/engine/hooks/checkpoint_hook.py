@@ -6,8 +6,8 @@
   checkpoint records the position in the epoch so ``--resume`` continues exactly there (a process
   killed mid-epoch loses at most N iterations).
 * ``save_best``: ``'auto'`` (the evaluator's primary metric), a metric name, or None; ``rule``
-  ``'greater'`` or ``'less'`` (auto: 'less' for names with loss/error, else 'greater'). One best file
-  is kept.
+  ``'greater'`` or ``'less'``; by default the metric's ``primary_rule`` for its primary value, and for
+  other names 'less' when the name contains loss, err, mse or mae, else 'greater'. One best file is kept.
 * ``max_keep_ckpts``: keep only the newest N numbered checkpoints (-1: all).
 
 Only rank 0 writes. Every write is atomic (see :mod:`lidar3d.engine.checkpoint`).
@@ -101,7 +101,7 @@ class CheckpointHook(Hook):
         if key not in metrics:
             raise KeyError(f"CheckpointHook.save_best: metric '{key}' is not among the computed metrics "
                            f"{sorted(metrics)}")
-        rule = self.rule or ("less" if any(w in key.lower() for w in ("loss", "error", "err")) else "greater")
+        rule = self.rule or runner.metric_rule(key)
         value = float(metrics[key])
         best = runner.best
         better = best.get("value") is None or (value > best["value"] if rule == "greater" else value < best["value"])
