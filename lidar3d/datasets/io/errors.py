@@ -1,0 +1,59 @@
+"""DataFormatError: a bad on-disk input, reported with the file (and line) that holds it."""
+from __future__ import annotations
+
+from typing import Optional
+
+
+class DataFormatError(ValueError):
+    """A dataset file is missing, truncated or malformed.
+
+    The message always starts with ``path`` (and ``:line`` when the problem sits on one line), so the
+    user can open the offending file directly instead of reading a traceback from inside numpy.
+    """
+
+    def __init__(self, path, message: str, line: Optional[int] = None):
+        self.path = str(path)
+        self.line = line
+        where = f"{self.path}:{line}" if line is not None else self.path
+        super().__init__(f"{where}: {message}")
+
+
+def require_file(path) -> None:
+    """Raise :class:`DataFormatError` when ``path`` is not an existing file."""
+    import os
+
+    if not os.path.isfile(path):
+        raise DataFormatError(path, "file not found")
+
+
+def check_finite_points(points, path) -> None:
+    """Raise when a point array has NaN/inf coordinates (names the first bad row, 0-based)."""
+    import numpy as np
+
+    bad = ~np.isfinite(points[:, :3]).all(axis=1)
+    if bad.any():
+        first = int(np.flatnonzero(bad)[0])
+        raise DataFormatError(path, f"{int(bad.sum())} point(s) with NaN/inf coordinates (first at point {first})")
+
+
+class SkipBadFrames:
+    """Dataset mixin: with ``skip_bad=True`` a frame whose files raise :class:`DataFormatError` is logged
+    and replaced by the next good one; by default the error propagates (a bad frame never silently
+    becomes training data). Subclasses call ``self._load_or_skip(index)`` from ``__getitem__``.
+    """
+
+    skip_bad: bool = False
+
+    def __getitem__(self, index: int):
+        import logging
+
+        n = len(self)
+        for step in range(n):
+            i = (index + step) % n
+            try:
+                return super().__getitem__(i)
+            except DataFormatError as err:
+                if not self.skip_bad:
+                    raise
+                logging.getLogger("lidar3d.datasets").warning("skipping bad frame %d: %s", i, err)
+        raise RuntimeError(f"{type(self).__name__}: every frame is bad")
