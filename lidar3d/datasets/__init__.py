@@ -1,2 +1,3 @@
 """Datasets: real-format loaders, synthetic worlds, transforms and collate."""
 from . import synthetic  # noqa: F401
+from . import kitti_dataset  # noqa: F401
