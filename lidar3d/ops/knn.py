@@ -1,0 +1,63 @@
+"""Exact k-nearest neighbours within each batch sample, chunked so memory stays O(M * k)."""
+from __future__ import annotations
+
+from typing import Optional, Tuple
+
+import torch
+
+from .batching import batch_or_zeros, group_by_batch, num_batches
+
+#: Upper bound on the query x reference distance block held at once (elements).
+CHUNK_ELEMENTS = 1 << 22
+
+
+def _check_xyz(x: torch.Tensor, name: str) -> None:
+    if x.dim() != 2 or x.shape[1] != 3:
+        raise ValueError(f"{name} must be [N, 3], got shape {tuple(x.shape)}")
+
+
+def squared_distances(query: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
+    """``[M, N]`` squared Euclidean distances, from coordinate differences (no cancellation error)."""
+    return (query[:, None, :] - ref[None, :, :]).pow(2).sum(-1)
+
+
+def knn(query: torch.Tensor, ref: torch.Tensor, k: int, query_batch: Optional[torch.Tensor] = None,
+        ref_batch: Optional[torch.Tensor] = None) -> Tuple[torch.Tensor, torch.Tensor]:
+    """The ``k`` nearest ``ref`` points of every ``query`` point with the same batch id.
+
+    Args:
+        query: ``[M, 3]``; ref: ``[N, 3]``; query_batch ``[M]`` / ref_batch ``[N]`` int ids (None: one sample).
+    Returns:
+        idx: int64 ``[M, k]`` rows of ``ref``, nearest first; -1 where the sample has fewer than k refs.
+        dist2: ``[M, k]`` squared distances (``inf`` where idx is -1).
+    """
+    _check_xyz(query, "query")
+    _check_xyz(ref, "ref")
+    if k < 1:
+        raise ValueError(f"k must be >= 1, got {k}")
+    device = query.device
+    M, N = query.shape[0], ref.shape[0]
+    qb = batch_or_zeros(query_batch, M, device)
+    rb = batch_or_zeros(ref_batch, N, device)
+    idx = torch.full((M, k), -1, dtype=torch.long, device=device)
+    dist2 = torch.full((M, k), float("inf"), dtype=query.dtype, device=device)
+    B = num_batches(qb, rb)
+    q_order, q_starts = group_by_batch(qb, B)
+    r_order, r_starts = group_by_batch(rb, B)
+    ref = ref.to(query.dtype)
+    for b in range(B):
+        q_rows = q_order[q_starts[b]:q_starts[b + 1]]
+        r_rows = r_order[r_starts[b]:r_starts[b + 1]]
+        nr = r_rows.numel()
+        if q_rows.numel() == 0 or nr == 0:
+            continue
+        kk = min(k, nr)
+        r_xyz = ref[r_rows]
+        step = max(1, CHUNK_ELEMENTS // max(1, 3 * nr))
+        for s in range(0, q_rows.numel(), step):
+            rows = q_rows[s:s + step]
+            d = squared_distances(query[rows], r_xyz)
+            dk, ik = torch.topk(d, kk, dim=1, largest=False, sorted=True)
+            idx[rows, :kk] = r_rows[ik]
+            dist2[rows, :kk] = dk
+    return idx, dist2

@@ -1,0 +1,138 @@
+"""Point ops vs brute-force references: kNN, FPS, ball query, grouping, interpolation, scatter."""
+import importlib
+
+import numpy as np
+import pytest
+import torch
+
+from lidar3d.ops import (ball_query, farthest_point_sample, group_points, knn, scatter_max, scatter_mean,
+                         scatter_sum, three_nn_interpolate)
+
+knn_module = importlib.import_module("lidar3d.ops.knn")  # the module (the package attribute is the function)
+
+
+def _cloud(n, batches, seed):
+    g = torch.Generator().manual_seed(seed)
+    xyz = torch.rand(n, 3, generator=g, dtype=torch.float64)
+    batch = torch.randint(0, batches, (n,), generator=g)
+    return xyz, batch
+
+
+def _brute_knn(q, qb, r, rb, k):
+    d = ((q[:, None] - r[None]) ** 2).sum(-1)
+    d[qb[:, None] != rb[None]] = float("inf")
+    dist, idx = torch.sort(d, dim=1, stable=True)
+    dist, idx = dist[:, :k], idx[:, :k]
+    idx[torch.isinf(dist)] = -1
+    return idx, dist
+
+
+@pytest.mark.parametrize("k", [1, 5, 40])
+def test_knn_matches_brute_force(k, monkeypatch):
+    monkeypatch.setattr(knn_module, "CHUNK_ELEMENTS", 3 * 64 * 7)  # force several chunks
+    q, qb = _cloud(150, 3, 0)
+    r, rb = _cloud(90, 3, 1)
+    idx, d2 = knn(q, r, k, qb, rb)
+    ref_idx, ref_d = _brute_knn(q, qb, r, rb, k)
+    assert idx.shape == (150, k) and d2.shape == (150, k)
+    assert torch.equal(torch.isinf(d2), torch.isinf(ref_d))
+    fin = torch.isfinite(ref_d)
+    torch.testing.assert_close(d2[fin], ref_d[fin])
+    assert torch.equal(idx == -1, ref_idx == -1)
+    # the returned indices really are at the returned distances and in the same batch
+    ok = idx >= 0
+    torch.testing.assert_close(((q[:, None] - r[idx.clamp_min(0)]) ** 2).sum(-1)[ok], d2[ok])
+    assert torch.equal(rb[idx.clamp_min(0)][ok], qb[:, None].expand_as(idx)[ok])
+
+
+def test_knn_empty_and_missing_batch():
+    q = torch.rand(4, 3)
+    idx, d2 = knn(q, torch.zeros(0, 3), 2)
+    assert idx.shape == (4, 2) and (idx == -1).all() and torch.isinf(d2).all()
+    idx, d2 = knn(torch.zeros(0, 3), q, 2)
+    assert idx.shape == (0, 2)
+    idx, _ = knn(q, q, 2, torch.tensor([0, 0, 1, 1]), torch.tensor([0, 0, 0, 0]))
+    assert (idx[2:] == -1).all() and (idx[:2] >= 0).all()
+    with pytest.raises(ValueError, match="query"):
+        knn(torch.rand(3, 2), q, 1)
+
+
+def _brute_fps(xyz, s):
+    chosen = [0]
+    d = np.full(len(xyz), np.inf)
+    for _ in range(s - 1):
+        d = np.minimum(d, ((xyz - xyz[chosen[-1]]) ** 2).sum(1))
+        chosen.append(int(np.argmax(d)))
+    return chosen
+
+
+def test_fps_matches_brute_force_per_sample():
+    xyz, batch = _cloud(300, 3, 2)
+    counts = torch.tensor([5, 17, 9])
+    out = farthest_point_sample(xyz, batch, counts)
+    assert out.shape == (31,)
+    pos = 0
+    for b in range(3):
+        rows = torch.nonzero(batch == b).squeeze(1)
+        ref = rows[_brute_fps(xyz[rows].numpy(), int(counts[b]))]
+        assert torch.equal(out[pos:pos + int(counts[b])], ref)
+        pos += int(counts[b])
+    same = farthest_point_sample(xyz, batch, 4)
+    assert same.shape == (12,)
+    one = farthest_point_sample(xyz[:50], None, 6)
+    assert torch.equal(one, torch.tensor(_brute_fps(xyz[:50].numpy(), 6)))
+
+
+def test_fps_fewer_points_than_requested_repeats_first():
+    xyz = torch.rand(3, 3)
+    out = farthest_point_sample(xyz, None, 5)
+    assert sorted(out[:3].tolist()) == [0, 1, 2] and out[3:].tolist() == [0, 0]
+    assert farthest_point_sample(torch.zeros(0, 3), None, 4).numel() == 0
+
+
+def test_ball_query_matches_brute_force():
+    q, qb = _cloud(60, 2, 3)
+    r, rb = _cloud(200, 2, 4)
+    radius, k = 0.2, 6
+    out = ball_query(q, r, radius, k, qb, rb)
+    d = ((q[:, None] - r[None]) ** 2).sum(-1)
+    for i in range(60):
+        inside = torch.nonzero((d[i] < radius ** 2) & (rb == qb[i])).squeeze(1)[:k]
+        if len(inside) == 0:
+            assert (out[i] == -1).all()
+        else:
+            exp = torch.cat([inside, inside[:1].repeat(k - len(inside))])
+            assert torch.equal(out[i], exp)
+    assert (ball_query(q, r, 1e-9, 3) == -1).all()
+
+
+def test_group_points_and_three_nn_interpolate():
+    feats = torch.arange(12.0).view(4, 3)
+    idx = torch.tensor([[0, 3], [-1, 1]])
+    g = group_points(feats, idx)
+    assert g.shape == (2, 2, 3)
+    assert torch.equal(g[0, 1], feats[3]) and torch.equal(g[1, 0], torch.zeros(3))
+    known, kb = _cloud(40, 2, 5)
+    unknown, ub = _cloud(25, 2, 6)
+    kf = torch.randn(40, 4, dtype=torch.float64, requires_grad=True)
+    out = three_nn_interpolate(unknown, known, kf, ub, kb)
+    ref_idx, ref_d = _brute_knn(unknown, ub, known, kb, 3)
+    w = 1 / (ref_d.sqrt() + 1e-8)
+    w = w / w.sum(1, keepdim=True)
+    torch.testing.assert_close(out, (kf[ref_idx] * w[..., None]).sum(1))
+    out.sum().backward()
+    assert kf.grad is not None and torch.isfinite(kf.grad).all()
+
+
+def test_scatter_mean_max():
+    src = torch.tensor([[1.0, 5.0], [3.0, -1.0], [2.0, 2.0], [7.0, 0.0]], requires_grad=True)
+    index = torch.tensor([0, 0, 2, 0])
+    torch.testing.assert_close(scatter_sum(src, index, 3), torch.tensor([[11.0, 4.0], [0, 0], [2, 2]]))
+    torch.testing.assert_close(scatter_mean(src, index, 3), torch.tensor([[11 / 3, 4 / 3], [0, 0], [2, 2]]))
+    values, arg = scatter_max(src, index, 3)
+    torch.testing.assert_close(values, torch.tensor([[7.0, 5.0], [0, 0], [2, 2]]))
+    assert arg.tolist() == [[3, 0], [-1, -1], [2, 2]]
+    values.sum().backward()
+    assert src.grad.tolist() == [[0, 1], [0, 0], [1, 1], [1, 0]]
+    with pytest.raises(ValueError, match="index values"):
+        scatter_mean(src, torch.tensor([0, 0, 5, 0]), 3)

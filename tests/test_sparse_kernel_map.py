@@ -1,0 +1,94 @@
+"""Neighbour tables and kernel maps vs a dictionary brute force; coordinate downsampling."""
+import pytest
+import torch
+
+from lidar3d.sparse import (SparseTensor, build_strided_map, build_submanifold_map, downsample_coords,
+                            kernel_offsets, submanifold_table)
+from lidar3d.sparse.synthetic_scene import surface_voxels
+
+
+def _random_coords(n=400, batches=3, extent=9, seed=0):
+    g = torch.Generator().manual_seed(seed)
+    c = torch.cat([torch.randint(0, batches, (n, 1), generator=g), torch.randint(0, extent, (n, 3), generator=g)], 1)
+    c = torch.unique(c, dim=0)
+    return c[torch.randperm(len(c), generator=g)].int()
+
+
+def _brute_table(coords, ks, dil):
+    off = kernel_offsets(ks, dil).tolist()
+    where = {tuple(c): i for i, c in enumerate(coords.tolist())}
+    return torch.tensor([[where.get((b, x + o[0], y + o[1], z + o[2]), -1) for o in off]
+                         for b, x, y, z in coords.tolist()], dtype=torch.long).view(len(coords), len(off))
+
+
+@pytest.mark.parametrize("ks,dil", [(1, 1), (3, 1), (5, 1), (3, 2), ((3, 1, 5), (1, 2, 1))])
+def test_submanifold_table_matches_brute_force(ks, dil):
+    c = _random_coords()
+    assert torch.equal(submanifold_table(c, ks, dil), _brute_table(c, ks, dil))
+
+
+def test_neighbors_contract_and_cache():
+    c = _random_coords(seed=1)
+    st = SparseTensor(torch.randn(len(c), 2), c)
+    nb = st.neighbors()
+    assert nb.shape == (len(c), 27) and nb.dtype == torch.long
+    assert torch.equal(nb[:, 13], torch.arange(len(c)))
+    st2 = st.replace_feature(torch.randn(len(c), 5))
+    assert st2.neighbors() is nb and st2.cache is st.cache
+    assert st.cache.shared.builds["subm"] == 1
+
+
+def test_submanifold_map_pairs_match_table():
+    c = surface_voxels(3000, batch_size=2, seed=3)
+    km = build_submanifold_map(c)
+    tab = submanifold_table(c)
+    assert km.identity_offset == 13
+    for k in range(27):
+        i, o = km.pairs(k)
+        if k == 13:
+            assert i.numel() == 0
+            continue
+        assert torch.equal(torch.sort(o).values, torch.nonzero(tab[:, k] >= 0).squeeze(1))
+        assert torch.equal(tab[o, k], i)
+    assert torch.equal(km.out_table(), tab)
+
+
+def test_strided_map_matches_definition():
+    c = _random_coords(300, 2, 7, seed=4)
+    out, km = build_strided_map(c, 3, 2, 1)
+    where = {tuple(v): i for i, v in enumerate(c.tolist())}
+    expected = set()
+    for b, x, y, z in c.tolist():
+        for ox in range(-1, 5):
+            for oy in range(-1, 5):
+                for oz in range(-1, 5):
+                    if min(ox, oy, oz) >= 0 and all(abs(2 * o - v) <= 1 for o, v in zip((ox, oy, oz), (x, y, z))):
+                        expected.add((b, ox, oy, oz))
+    assert set(map(tuple, out.tolist())) == expected
+    for k, (dx, dy, dz) in enumerate(torch.cartesian_prod(*[torch.arange(3)] * 3).tolist()):
+        i, o = km.pairs(k)
+        for ii, oo in zip(i.tolist(), o.tolist()):
+            b, x, y, z = out[oo].tolist()
+            assert where[(b, 2 * x - 1 + dx, 2 * y - 1 + dy, 2 * z - 1 + dz)] == ii
+
+
+def test_downsample_coords():
+    c = torch.tensor([[0, 0, 1, 3], [0, 1, 0, 2], [1, 0, 0, 0], [0, -1, 5, 2]], dtype=torch.int32)
+    coarse, parent = downsample_coords(c, 2)
+    assert coarse.dtype == torch.int32 and parent.dtype == torch.long
+    assert torch.equal(coarse[parent], torch.tensor([[0, 0, 0, 1], [0, 0, 0, 1], [1, 0, 0, 0], [0, -1, 2, 1]],
+                                                    dtype=torch.int32))
+    assert len(coarse) == 3
+    empty, p = downsample_coords(torch.zeros(0, 4, dtype=torch.int32))
+    assert empty.shape == (0, 4) and p.shape == (0,)
+
+
+def test_bad_coords_raise():
+    with pytest.raises(ValueError, match="coords must be"):
+        SparseTensor(torch.zeros(3, 1), torch.zeros(3, 3, dtype=torch.int32))
+    with pytest.raises(ValueError, match="rows"):
+        SparseTensor(torch.zeros(2, 1), torch.zeros(3, 4, dtype=torch.int32))
+    with pytest.raises(ValueError, match="voxel coordinates must lie"):
+        SparseTensor(torch.zeros(1, 1), torch.tensor([[0, 0, 0, 40000]]))
+    with pytest.raises(TypeError, match="integer"):
+        SparseTensor(torch.zeros(1, 1), torch.zeros(1, 4))
