@@ -1,1 +1,2 @@
 """models/backbones."""
+from . import pointnet2, second  # noqa: F401

@@ -156,7 +156,7 @@ class Segmentor(nn.Module):
         from ...sparse import SparseTensor
 
         coords, feats, point2voxel = self.voxelize(points, batch_size)
-        out = self.backbone(SparseTensor(feats, coords, stride=1))
+        out = self.backbone(SparseTensor(feats, coords, stride=1, batch_size=batch_size))
         voxel_feats = out.features if hasattr(out, "features") else out
         if voxel_feats.shape[0] != coords.shape[0]:
             raise RuntimeError(f"Segmentor: backbone returned {voxel_feats.shape[0]} rows for "
@@ -182,8 +182,9 @@ class Segmentor(nn.Module):
         return losses
 
     @torch.no_grad()
-    def predict(self, batch: Dict[str, Any]) -> List[Dict[str, Any]]:
-        """One ``dict(pts_semantic_mask=int64 [N_i], pts_semantic_logits=float [N_i, K])`` per sample (CPU)."""
+    def predict(self, batch: Dict[str, Any], return_logits: bool = False) -> List[Dict[str, Any]]:
+        """One ``dict(pts_semantic_mask=int64 [N_i])`` per sample (CPU); with ``return_logits`` also
+        ``pts_semantic_logits float [N_i, K]``."""
         logits, point2voxel, points = self._logits(batch)
         point_logits = logits if point2voxel is None else logits[point2voxel]
         labels = point_logits.argmax(1)
@@ -191,7 +192,10 @@ class Segmentor(nn.Module):
         counts = torch.bincount(points[:, 0].long(), minlength=batch_size)[:batch_size].tolist()
         out = []
         for lab, lg in zip(labels.split(counts), point_logits.split(counts)):
-            out.append(dict(pts_semantic_mask=lab.cpu(), pts_semantic_logits=lg.float().cpu()))
+            pred = dict(pts_semantic_mask=lab.cpu())
+            if return_logits:
+                pred["pts_semantic_logits"] = lg.float().cpu()
+            out.append(pred)
         return out
 
     def forward(self, batch: Dict[str, Any], mode: str = "loss"):

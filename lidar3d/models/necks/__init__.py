@@ -1,1 +1,2 @@
 """models/necks."""
+from . import second_fpn  # noqa: F401
