@@ -1,0 +1,62 @@
+"""Resume: a training process SIGKILLed mid-epoch, resumed with --resume, ends bit-identical to an
+uninterrupted run (same seed), including dropout, random augmentation, Adam state and the LR schedule."""
+import os
+import signal
+import subprocess
+import sys
+
+import torch
+
+from _engine_toys import toy_config
+from lidar3d.config import Config
+from lidar3d.engine.checkpoint import load_checkpoint
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _train(cfg_dict, path, *extra):
+    Config(cfg_dict).dump(str(path))
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "tests"), REPO]), OMP_NUM_THREADS="1")
+    return subprocess.run([sys.executable, os.path.join(REPO, "tools", "train.py"), str(path), "--device", "cpu",
+                           *extra], env=env, capture_output=True, text=True, timeout=120)
+
+
+def _cfg(work_dir, num_workers, kill_at=None):
+    return toy_config(
+        work_dir,
+        model=dict(type="ToyMLP", hidden=16, dropout=0.2),
+        train_dataloader=dict(batch_size=8, num_workers=num_workers, shuffle=True,
+                              dataset=dict(type="ToyRegression", num=64, pipeline=[dict(type="ToyJitter")])),
+        optimizer=dict(type="Adam", lr=1e-2),
+        scheduler=dict(type="OneCycleLR"),
+        train_cfg=dict(by_epoch=True, max_epochs=3, val_interval=1),
+        default_hooks=dict(logger=dict(type="LoggerHook", interval=4, progress_bar=False),
+                           checkpoint=dict(type="CheckpointHook", interval=1, iter_interval=3)),
+        custom_hooks=[] if kill_at is None else [dict(type="KillAtIter", at_iter=kill_at)],
+        seed=7)
+
+
+def test_sigkill_mid_epoch_then_resume_matches_uninterrupted(tmp_path):
+    full = _train(_cfg(tmp_path / "full", num_workers=0), tmp_path / "full.py")
+    assert full.returncode == 0, full.stderr
+
+    # 8 batches per epoch; killed after iteration 14 (epoch 2, batch 6); latest.pth is from iteration 12.
+    # The interrupted run loads with 2 worker processes: augmentation must not depend on who loads.
+    killed = _train(_cfg(tmp_path / "run", num_workers=2, kill_at=14), tmp_path / "killed.py")
+    assert killed.returncode == -signal.SIGKILL, killed.stderr
+    latest = load_checkpoint(os.path.join(tmp_path, "run", "latest.pth"))
+    assert (latest["meta"]["epoch"], latest["meta"]["iter"], latest["meta"]["inner_iter"]) == (1, 12, 4)
+
+    resumed = _train(_cfg(tmp_path / "run", num_workers=2), tmp_path / "resume.py", "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert "resumed from" in resumed.stdout + resumed.stderr
+
+    a = load_checkpoint(os.path.join(tmp_path, "full", "epoch_3.pth"))
+    b = load_checkpoint(os.path.join(tmp_path, "run", "epoch_3.pth"))
+    assert a["meta"]["iter"] == b["meta"]["iter"] == 24
+    for k in a["state_dict"]:
+        assert torch.equal(a["state_dict"][k], b["state_dict"][k]), k
+    for sa, sb in zip(a["optimizer"]["state"].values(), b["optimizer"]["state"].values()):
+        assert torch.equal(sa["exp_avg"], sb["exp_avg"]) and torch.equal(sa["exp_avg_sq"], sb["exp_avg_sq"])
+    assert a["optimizer"]["param_groups"][0]["lr"] == b["optimizer"]["param_groups"][0]["lr"]
+    assert a["meta"]["best"]["value"] == b["meta"]["best"]["value"]
