@@ -85,7 +85,8 @@ def test_iteration_loop_with_schedule_and_clip(tmp_path):
     assert all(r["grad_norm"] >= 0 for r in train)
     lrs = [r["lr"] for r in train]
     assert lrs[0] < lrs[4]  # warm-up
-    assert lrs[-1] == pytest.approx(0.05 * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * 19 / 20))), rel=1e-6)
+    assert lrs[-2] == pytest.approx(0.05 * (0.1 + 0.9 * 0.5 * (1 + math.cos(math.pi * 18 / 19))), rel=1e-6)
+    assert lrs[-1] == pytest.approx(0.05 * 0.1, rel=1e-6)  # the last iteration trains at eta_min
     assert [r["iter"] for r in read_log(tmp_path) if r["mode"] == "val"] == [10, 20]
 
 

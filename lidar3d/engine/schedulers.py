@@ -4,7 +4,9 @@ Each schedule gives a factor of the optimizer's base LR at every iteration; a li
 multiplies its factors, so ``[dict(type='LinearWarmup', end=500), dict(type='CosineAnnealing')]`` is
 warm-up followed by cosine decay. ``begin``/``end`` (and ``milestones``) are in epochs when the loop
 is epoch-based (``by_epoch=True``, the default then) and in iterations otherwise; they are converted
-to iterations and the LR is updated every iteration. ``end`` defaults to the end of training.
+to iterations and the LR is updated every iteration. A schedule reaches its final value at iteration
+``end``; ``end`` defaults to the last training iteration, so a decay "to final_lr" trains its last
+step at exactly that LR.
 
 Being functions of the iteration, schedules need no state beyond it: resuming sets the iteration
 and the LR follows exactly.
@@ -20,14 +22,14 @@ from ..registry import SCHEDULERS, build
 
 
 class LRSchedule:
-    """Base: ``factor(it)`` for iterations inside ``[begin, end)``; outside, the value at the nearer edge."""
+    """Base: ``factor(it)`` for iterations inside ``[begin, end]``; outside, the value at the nearer edge."""
 
     def __init__(self, begin: float = 0, end: Optional[float] = None, by_epoch: Optional[bool] = None,
                  *, total_iters: int, iters_per_epoch: int, loop_by_epoch: bool):
         self.by_epoch = loop_by_epoch if by_epoch is None else by_epoch
         self.scale = iters_per_epoch if self.by_epoch else 1
         self.begin = int(round(begin * self.scale))
-        self.end = total_iters if end is None else int(round(end * self.scale))
+        self.end = max(total_iters - 1, 1) if end is None else int(round(end * self.scale))
         if self.end <= self.begin:
             raise ValueError(f"{type(self).__name__}: end ({self.end} iterations) must come after begin ({self.begin})")
 
@@ -45,7 +47,7 @@ class LRSchedule:
 
 @SCHEDULERS.register()
 class LinearWarmup(LRSchedule):
-    """Factor rises linearly from ``start_factor`` to 1 over ``[begin, end)``, then stays 1."""
+    """Factor rises linearly from ``start_factor`` at ``begin`` to 1 at ``end``, then stays 1."""
 
     def __init__(self, end: float, start_factor: float = 0.001, **kw):
         super().__init__(end=end, **kw)
