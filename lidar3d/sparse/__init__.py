@@ -4,3 +4,7 @@ from .kernel_map import (KernelMap, build_strided_map, build_submanifold_map, su
                          submanifold_table_t)
 from .kernel_map_cache import KernelMapCache  # noqa: F401
 from .sparse_tensor import SparseTensor  # noqa: F401
+from .conv import SparseConv3d, SparseInverseConv3d, SubMConv3d  # noqa: F401
+from .modules import SparseActivation, SparseBatchNorm, SparseReLU, SparseSequential  # noqa: F401
+from .pool import (SparseAvgPool3d, SparseGlobalAvgPool, SparseGlobalMaxPool, SparseMaxPool3d,  # noqa: F401
+                   SparseUnpool3d, global_pool)

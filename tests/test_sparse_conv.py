@@ -1,0 +1,119 @@
+"""Sparse convs vs dense F.conv3d on the occupied sites (values and gradients), gradcheck, adjointness."""
+import pytest
+import torch
+import torch.nn.functional as F
+
+from lidar3d.sparse import SparseConv3d, SparseInverseConv3d, SparseTensor, SubMConv3d
+
+SHAPE = (7, 6, 5)
+
+
+def _sparse_input(batch=2, c_in=3, density=0.3, seed=0, dtype=torch.float32, shape=SHAPE):
+    g = torch.Generator().manual_seed(seed)
+    occ = torch.rand((batch,) + shape, generator=g) < density
+    coords = torch.nonzero(occ).int()
+    coords = coords[torch.randperm(len(coords), generator=g)]
+    feats = torch.randn(len(coords), c_in, generator=g, dtype=dtype)
+    return SparseTensor(feats, coords, batch_size=batch, spatial_shape=shape)
+
+
+def _dense_weight(conv):
+    kx, ky, kz = conv.kernel_size
+    return conv.weight.view(kx, ky, kz, conv.in_channels, conv.out_channels).permute(4, 3, 0, 1, 2)
+
+
+def _at(dense, coords):
+    c = coords.long()
+    return dense[c[:, 0], :, c[:, 1], c[:, 2], c[:, 3]]
+
+
+@pytest.mark.parametrize("ks,dil", [(1, 1), (3, 1), (5, 1), (3, 2), ((3, 1, 5), (2, 1, 1))])
+def test_subm_matches_dense_conv3d(ks, dil):
+    torch.manual_seed(0)
+    x = _sparse_input()
+    conv = SubMConv3d(3, 4, ks, dilation=dil, bias=True)
+    feats = x.features.clone().requires_grad_()
+    out = conv(x.replace_feature(feats))
+    assert torch.equal(out.coords, x.coords) and out.features.shape == (len(x.coords), 4)
+    dense_in = x.dense().requires_grad_()
+    pad = tuple(k // 2 * d for k, d in zip(conv.kernel_size, conv.dilation))
+    ref = F.conv3d(dense_in, _dense_weight(conv), conv.bias, padding=pad, dilation=conv.dilation)
+    torch.testing.assert_close(out.features, _at(ref, x.coords), rtol=1e-4, atol=1e-5)
+    r = torch.randn_like(out.features)
+    (out.features * r).sum().backward()
+    w_grad, b_grad = conv.weight.grad.clone(), conv.bias.grad.clone()
+    conv.weight.grad = conv.bias.grad = None
+    (_at(ref, x.coords) * r).sum().backward()
+    torch.testing.assert_close(feats.grad, _at(dense_in.grad, x.coords), rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(w_grad, conv.weight.grad, rtol=1e-4, atol=1e-4)
+    torch.testing.assert_close(b_grad, conv.bias.grad)
+
+
+@pytest.mark.parametrize("ks,st,pad,dil", [(2, 2, 0, 1), (3, 2, 1, 1), (3, 1, 1, 1), (3, 2, 2, 2), (1, 2, 0, 1),
+                                           (5, 2, 2, 1), ((3, 1, 1), (2, 1, 1), 0, 1)])
+def test_sparse_conv_matches_dense_conv3d(ks, st, pad, dil):
+    torch.manual_seed(1)
+    x = _sparse_input(seed=1)
+    conv = SparseConv3d(3, 5, ks, stride=st, padding=pad, dilation=dil)
+    feats = x.features.clone().requires_grad_()
+    out = conv(x.replace_feature(feats))
+    dense_in = x.dense().requires_grad_()
+    ref = F.conv3d(dense_in, _dense_weight(conv), None, stride=conv.stride, padding=conv.padding,
+                   dilation=conv.dilation)
+    assert out.spatial_shape == tuple(ref.shape[2:])
+    assert out.stride == conv.stride
+    # output sites: exactly where the dense receptive field holds an active voxel
+    occ = F.conv3d((x.dense().abs().sum(1, keepdim=True) > 0).float(), torch.ones(1, 1, *conv.kernel_size), stride=conv.stride, padding=conv.padding,
+                   dilation=conv.dilation)[:, 0] > 0
+    assert torch.equal(torch.sort(torch.nonzero(occ).int(), dim=0).values, torch.sort(out.coords, dim=0).values)
+    torch.testing.assert_close(out.features, _at(ref, out.coords), rtol=1e-4, atol=1e-5)
+    r = torch.randn_like(out.features)
+    (out.features * r).sum().backward()
+    w_grad = conv.weight.grad.clone()
+    conv.weight.grad = None
+    (_at(ref, out.coords) * r).sum().backward()
+    torch.testing.assert_close(feats.grad, _at(dense_in.grad, x.coords), rtol=1e-4, atol=1e-5)
+    torch.testing.assert_close(w_grad, conv.weight.grad, rtol=1e-4, atol=1e-4)
+
+
+def test_gradcheck_float64():
+    x = _sparse_input(batch=2, c_in=2, density=0.4, seed=2, dtype=torch.float64, shape=(3, 3, 3))
+    subm = SubMConv3d(2, 3, 3, bias=True).double()
+    down = SparseConv3d(2, 3, 3, stride=2, padding=1, indice_key="d").double()
+    up = SparseInverseConv3d(3, 2, 3, indice_key="d").double()
+    call = torch.func.functional_call
+
+    def run(feats, w1, w2, w3):
+        s = x.replace_feature(feats)
+        o1 = call(subm, {"weight": w1, "bias": subm.bias}, (s,)).features
+        o2 = call(up, {"weight": w3}, (call(down, {"weight": w2}, (s,)),)).features
+        return o1.sum(1) + o2.sum(1)
+
+    inputs = [x.features.clone()] + [m.weight.detach().clone() for m in (subm, down, up)]
+    assert torch.autograd.gradcheck(run, [t.requires_grad_() for t in inputs], eps=1e-6, atol=1e-6)
+
+
+def test_inverse_conv_restores_sites_and_is_adjoint():
+    torch.manual_seed(3)
+    x = _sparse_input(seed=3)
+    down = SparseConv3d(3, 4, 3, stride=2, padding=1, indice_key="down1")
+    up = SparseInverseConv3d(4, 3, 3, indice_key="down1")
+    with torch.no_grad():
+        up.weight.copy_(down.weight.transpose(1, 2))
+        y = down(x)
+        r = torch.randn(y.num_voxels, 4)
+        back = up(y.replace_feature(r))
+    assert torch.equal(back.coords, x.coords) and back.stride == x.stride and back.cache is x.cache
+    lhs = (y.features * r).sum()
+    rhs = (x.features * back.features).sum()
+    torch.testing.assert_close(lhs, rhs, rtol=1e-5, atol=1e-4)
+
+
+def test_missing_indice_key_and_bad_channels():
+    x = _sparse_input()
+    with pytest.raises(KeyError, match="indice_key"):
+        SparseInverseConv3d(3, 3, 3, indice_key="nope")(x)
+    with pytest.raises(ValueError, match="input channels"):
+        SubMConv3d(5, 3)(x)
+    with pytest.raises(ValueError, match="odd"):
+        SubMConv3d(3, 3, 2)
