@@ -1,1 +1,3 @@
 """models/lidar2d."""
+from .drow import DROW  # noqa: F401,E402
+from .dr_spaam import DRSPAAM  # noqa: F401,E402

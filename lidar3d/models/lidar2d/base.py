@@ -1,0 +1,222 @@
+"""Shared machinery of the 2D-laser person detectors (DROW, DR-SPAAM): batch in, losses / detections out.
+
+A subclass provides the network over a time window of scans:
+
+* ``forward_sequence(scans [B, T, P], angles [P], centre_index [B, N]) -> dict`` with the last scan's
+  ``cls_logits [B, N]`` and ``offsets [B, N, 2]`` (and ``boxes [B, N, 4]`` with a box head);
+* ``step(scan [B, P], angles, centre_index [B, N], state) -> (dict, state)`` for streaming, where
+  ``state`` is whatever the model carries between scans (None at the start).
+
+This base class turns those into the runner's contract: ``loss(batch)`` (targets from ``gt_centers``,
+BCE + L1/L2) and ``predict(batch)`` (votes -> NMS or voting grid -> ``dict(centers, scores)``).
+Centres are every ``stride``-th beam (spatial subsampling, thesis table 6.3). With ``train_crop`` a
+training sample only computes a contiguous run of ``train_crop`` centre beams (cutouts still read
+the whole scan), centred with probability ``crop_person_prob`` on a random person: the network is
+per-cutout and SPAAM's window is local, so this is exact away from the crop's two ends and makes
+CPU training several times cheaper.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, Dict, List, Optional
+
+import numpy as np
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+from .cutout import centre_points, is_full_circle, make_cutouts, sanitize_ranges, subsample_index
+from .cutout_net import THESIS_CHANNELS, CutoutNet
+from .postprocess import postprocess as run_postprocess
+from .targets import assign_targets, decode_offsets
+
+DEFAULT_CUTOUT = dict(width=1.0, depth=1.0, num_points=56, mode="area", max_range=29.96, area_samples=4)
+# Mean person box in the JRDB training set (thesis eq. 6.1).
+MEAN_BOX_WIDTH, MEAN_BOX_LENGTH = 0.5, 0.9
+
+
+class Laser2DDetector(nn.Module):
+    """Base of DROW / DR-SPAAM; see the module docstring. Not registered itself."""
+
+    def __init__(self, cutout: Optional[dict] = None, stride: int = 1, channels=THESIS_CHANNELS,
+                 fuse_after: int = 2, dropout: float = 0.5, box_head: bool = False,
+                 pos_radius: float = 0.4, neg_radius: Optional[float] = None, reg_loss: str = "l1",
+                 cls_weight: float = 1.0, reg_weight: float = 1.0, box_weight: float = 1.0,
+                 yaw_weight: float = 0.2, postprocess: Optional[dict] = None,
+                 train_crop: Optional[int] = None, crop_person_prob: float = 0.5):
+        super().__init__()
+        unknown = set(cutout or {}) - set(DEFAULT_CUTOUT)
+        if unknown:
+            raise KeyError(f"unknown cutout config key(s) {sorted(unknown)}; accepted: {sorted(DEFAULT_CUTOUT)}")
+        self.cutout_cfg = {**DEFAULT_CUTOUT, **(cutout or {})}
+        if reg_loss not in ("l1", "l2"):
+            raise ValueError(f"reg_loss must be 'l1' or 'l2', got {reg_loss!r}")
+        self.stride = int(stride)
+        self.max_range = float(self.cutout_cfg["max_range"])
+        self.net = CutoutNet(self.cutout_cfg["num_points"], channels, fuse_after, dropout, box_head)
+        self.target_cfg = dict(pos_radius=pos_radius, neg_radius=neg_radius)
+        self.reg_loss = reg_loss
+        self.weights = dict(cls=cls_weight, reg=reg_weight, box=box_weight, yaw=yaw_weight)
+        self.postprocess_cfg = dict(postprocess or dict(type="nms", radius=0.5, score_thresh=0.05))
+        self.train_crop = train_crop
+        self.crop_person_prob = crop_person_prob
+
+    # ----------------------------------------------------------------- pieces used by subclasses
+    def cutouts(self, scans: torch.Tensor, angles: torch.Tensor, centre_index: torch.Tensor,
+                centre_ranges: Optional[torch.Tensor] = None) -> torch.Tensor:
+        """``make_cutouts`` with this model's cutout config."""
+        return make_cutouts(scans, angles, centre_index, centre_ranges, **self.cutout_cfg)
+
+    def centre_index(self, num_beams: int, device) -> torch.Tensor:
+        """All centre beams at this model's spatial stride: ``[N]``."""
+        return subsample_index(num_beams, self.stride, device)
+
+    def is_circular(self, angles: torch.Tensor, centre_index: torch.Tensor) -> bool:
+        """Whether the centre beams wrap around (360° scan, full strided grid)."""
+        num = angles.shape[-1]
+        return (is_full_circle(angles) and num % self.stride == 0
+                and centre_index.shape[-1] == num // self.stride
+                and bool((centre_index[..., :1] == 0).all()))
+
+    # ----------------------------------------------------------------------- batch helpers
+    def _batch_inputs(self, batch: Dict[str, Any]):
+        if "scans" not in batch or "scan_angles" not in batch:
+            raise KeyError(f"{type(self).__name__} needs batch keys 'scans' [B, T, P] and 'scan_angles'; "
+                           f"got {sorted(batch)}")
+        scans = batch["scans"]
+        if isinstance(scans, list):
+            raise ValueError("the scans in a batch have different shapes; batch samples of one sensor only")
+        scans = torch.as_tensor(scans, dtype=torch.float32)
+        if scans.dim() == 2:
+            scans = scans.unsqueeze(1)
+        if scans.dim() != 3 or scans.shape[-1] == 0:
+            raise ValueError(f"batch 'scans' must be [B, T, P] with P > 0, got {tuple(scans.shape)}")
+        angles = batch["scan_angles"]
+        angles = angles[0] if isinstance(angles, (list, tuple)) else torch.as_tensor(angles)
+        angles = angles.to(scans.device, torch.float32)
+        if angles.dim() == 2:
+            angles = angles[0]
+        return sanitize_ranges(scans, self.max_range), angles
+
+    def _crop_index(self, scans: torch.Tensor, angles: torch.Tensor, gt_centers: List) -> torch.Tensor:
+        """``[B, K]`` contiguous centre beams per sample (training crops)."""
+        full = self.centre_index(scans.shape[-1], scans.device)
+        num, k = full.shape[0], min(int(self.train_crop), full.shape[0])
+        circular = is_full_circle(angles)
+        starts = []
+        for b, gt in enumerate(gt_centers):  # one random draw per sample
+            gt = torch.as_tensor(gt).reshape(-1, 2)
+            if gt.shape[0] and float(torch.rand(())) < self.crop_person_prob:
+                c = gt[int(torch.randint(gt.shape[0], ()))]
+                ang = math.atan2(float(c[1]), float(c[0]))
+                centre = int(torch.argmin((angles[full].cpu() - ang).abs()))
+            else:
+                centre = int(torch.randint(num, ()))
+            start = centre - k // 2
+            starts.append(start % num if circular else min(max(start, 0), num - k))
+        offsets = torch.arange(k, device=scans.device)
+        pos = (torch.tensor(starts, device=scans.device)[:, None] + offsets) % num
+        return full[pos]
+
+    # --------------------------------------------------------------------------- contract
+    def forward(self, batch: Dict[str, Any], mode: str = "predict"):
+        return self.loss(batch) if mode == "loss" else self.predict(batch)
+
+    def loss(self, batch: Dict[str, Any]) -> Dict[str, torch.Tensor]:
+        scans, angles = self._batch_inputs(batch)
+        device = next(self.parameters()).device
+        scans, angles = scans.to(device), angles.to(device)
+        gt_centers = list(batch["gt_centers"])
+        if self.train_crop and self.training:
+            index = self._crop_index(scans, angles, gt_centers)
+        else:
+            index = self.centre_index(scans.shape[-1], device).expand(scans.shape[0], -1)
+        out = self.forward_sequence(scans, angles, index)
+        ranges = torch.gather(scans[:, -1], 1, index)
+        gt_boxes = None
+        if self.net.box_head is not None and "gt_boxes_bev" in batch:
+            gt_boxes = [torch.as_tensor(b).reshape(-1, 5)[:, 2:5] for b in batch["gt_boxes_bev"]]
+        tgt = assign_targets(ranges, angles[index], gt_centers, self.max_range, gt_boxes=gt_boxes, **self.target_cfg)
+        valid, pos = tgt["cls"] >= 0, tgt["cls"] > 0
+        logits = out["cls_logits"]
+        loss_cls = F.binary_cross_entropy_with_logits(logits[valid], tgt["cls"][valid]) if valid.any() \
+            else logits.sum() * 0.0
+        npos = pos.sum().clamp(min=1)
+        err = out["offsets"] - tgt["offsets"]
+        err = err.abs() if self.reg_loss == "l1" else err.pow(2)
+        loss_reg = (err.sum(-1) * pos).sum() / npos
+        losses = dict(loss_cls=self.weights["cls"] * loss_cls, loss_reg=self.weights["reg"] * loss_reg,
+                      num_pos=pos.sum().float().detach())
+        if gt_boxes is not None:
+            size = tgt["boxes"][..., :2].clamp(min=1e-3)
+            yaw = tgt["boxes"][..., 2] - angles[index]
+            t = torch.stack([torch.log(size[..., 0] / MEAN_BOX_WIDTH), torch.log(size[..., 1] / MEAN_BOX_LENGTH),
+                             torch.sin(yaw), torch.cos(yaw)], dim=-1)
+            e = (out["boxes"] - t).pow(2)
+            loss_box = ((e[..., :2].sum(-1) + self.weights["yaw"] * e[..., 2:].sum(-1)) * pos).sum() / npos
+            losses["loss_box"] = self.weights["box"] * loss_box
+        return losses
+
+    def votes(self, out: Dict[str, torch.Tensor], ranges: torch.Tensor, angles: torch.Tensor):
+        """Network outputs at centre beams (``ranges``/``angles [..., N]``) -> voted centres, scores."""
+        points = centre_points(ranges, angles)
+        centres = decode_offsets(out["offsets"], points, angles)
+        scores = torch.sigmoid(out["cls_logits"])
+        scores = torch.where(ranges >= self.max_range, torch.zeros_like(scores), scores)
+        return centres, scores
+
+    def detections(self, out: Dict[str, torch.Tensor], ranges: torch.Tensor, angles: torch.Tensor,
+                   with_assignment: bool = False) -> List[Dict[str, Any]]:
+        """Per-sample detections from the outputs at centre beams ``ranges``/``angles [B, N]``."""
+        centres, scores = self.votes(out, ranges, angles)
+        results = []
+        for b in range(centres.shape[0]):  # one post-processing per sample of the batch
+            c, s, assign = run_postprocess(centres[b], scores[b], self.postprocess_cfg)
+            res = dict(centers=c.detach().cpu().numpy().astype(np.float32),
+                       scores=s.detach().cpu().numpy().astype(np.float32))
+            if "boxes" in out:
+                res["boxes"] = self._boxes_for(out["boxes"][b], angles[b] if angles.dim() > 1 else angles,
+                                               c, assign, s.shape[0])
+            if with_assignment:
+                res["assignment"] = assign.cpu().numpy()
+            results.append(res)
+        return results
+
+    def _boxes_for(self, boxes: torch.Tensor, angles: torch.Tensor, centres: torch.Tensor,
+                   assignment: torch.Tensor, k: int) -> np.ndarray:
+        """BEV boxes ``[K, 5]`` (x, y, w, l, yaw): box regression of the best vote of each detection."""
+        w = MEAN_BOX_WIDTH * torch.exp(boxes[:, 0])
+        l = MEAN_BOX_LENGTH * torch.exp(boxes[:, 1])
+        yaw = torch.atan2(boxes[:, 2], boxes[:, 3]) + angles
+        out = torch.zeros(k, 5, device=boxes.device)
+        out[:, :2] = centres
+        if k:
+            first = torch.full((k,), -1, dtype=torch.long, device=boxes.device)
+            idx = torch.nonzero(assignment >= 0).squeeze(1)
+            first.scatter_reduce_(0, assignment[idx], idx, reduce="amax", include_self=True)
+            ok = first >= 0
+            out[ok, 2], out[ok, 3], out[ok, 4] = w[first[ok]], l[first[ok]], yaw[first[ok]]
+        return out.detach().cpu().numpy().astype(np.float32)
+
+    @torch.no_grad()
+    def predict(self, batch: Dict[str, Any]) -> List[Dict[str, Any]]:
+        scans, angles = self._batch_inputs(batch)
+        device = next(self.parameters()).device
+        scans, angles = scans.to(device), angles.to(device)
+        index = self.centre_index(scans.shape[-1], device).expand(scans.shape[0], -1)
+        out = self.forward_sequence(scans, angles, index)
+        ranges = torch.gather(scans[:, -1], 1, index)
+        return self.detections(out, ranges, angles[index])
+
+    # ------------------------------------------------------------------------- to implement
+    def forward_sequence(self, scans: torch.Tensor, angles: torch.Tensor, centre_index: torch.Tensor):
+        raise NotImplementedError
+
+    def step(self, scan: torch.Tensor, angles: torch.Tensor, centre_index: torch.Tensor, state=None):
+        raise NotImplementedError
+
+    def flops_per_scan(self, num_beams: int) -> Dict[str, float]:
+        """Network FLOPs for one streaming step on a ``num_beams`` scan (convs, fusion, heads)."""
+        n = len(range(0, num_beams, self.stride))
+        per = self.net.flops_per_cutout()
+        return {k: float(v * n) for k, v in per.items()}

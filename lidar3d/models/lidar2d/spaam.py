@@ -1,0 +1,116 @@
+"""SPAAM: windowed spatial attention + auto-regressive template update (thesis eq. 4.3-4.6).
+
+For the features ``F^t [B, N, L, C]`` of the current scan and a memory ``[B, N, L, C]`` (the
+template F̃^{t-1}, or with ``auto_regressive=False`` the previous scan's features F^{t-1}), each
+point n attends to the memory at its W angular neighbours ``n - w .. n + w`` (W = 2w + 1):
+
+    Ω_nj = ψ(memory_j) · ψ(F_n)                                           (4.3 / 4.6)
+    fused_n = α F_n + (1 - α) Σ_j softmax_j(Ω_n) memory_j                 (4.4 / 4.5)
+
+ψ is a learned embedding (a linear map of the flattened ``[L, C]`` feature + BN + LeakyReLU). The
+window is gathered by W shifts of the whole scan, never an N x N matrix, so the cost grows
+linearly with N. Neighbours beyond the scan's ends are masked out, or wrap around on a 360° scan.
+
+Switches give the thesis ablations: ``spatial_attention=False`` is DR-AM (template updated with the
+same-index memory directly); ``auto_regressive=False`` is DR-SPA (attends to the previous scan only).
+With α = 1 the output is F^t: the model reduces to single-scan DROW.
+"""
+from __future__ import annotations
+
+from typing import Optional, Tuple
+
+import torch
+import torch.nn as nn
+import torch.nn.functional as F
+
+
+def shift_neighbours(x: torch.Tensor, offset: int, circular: bool) -> torch.Tensor:
+    """``out[:, n] = x[:, n + offset]`` along dim 1 (zeros past the ends unless ``circular``)."""
+    if offset == 0:
+        return x
+    if circular:
+        return torch.roll(x, shifts=-offset, dims=1)
+    n = x.shape[1]
+    pad = [0, 0] * (x.dim() - 2)
+    if offset > 0:
+        body = x[:, offset:]
+        return F.pad(body, pad + [0, min(offset, n)])
+    body = x[:, : n + offset]
+    return F.pad(body, pad + [min(-offset, n), 0])
+
+
+def neighbour_valid(num: int, offset: int, circular: bool, device) -> torch.Tensor:
+    """``[N]`` bool: is ``n + offset`` inside the scan (always true on a circular scan)."""
+    idx = torch.arange(num, device=device) + offset
+    if circular:
+        return torch.ones(num, dtype=torch.bool, device=device)
+    return (idx >= 0) & (idx < num)
+
+
+class SPAAM(nn.Module):
+    """Temporal fusion of per-point features; ``forward(feat, memory) -> (fused, new_memory)``."""
+
+    def __init__(self, feature_shape: Tuple[int, int], window: int = 11, alpha: float = 0.5,
+                 embed_channels: int = 64, spatial_attention: bool = True, auto_regressive: bool = True):
+        super().__init__()
+        if window < 1 or window % 2 == 0:
+            raise ValueError(f"SPAAM window must be a positive odd number, got {window}")
+        if not 0.0 <= alpha <= 1.0:
+            raise ValueError(f"SPAAM alpha must be in [0, 1], got {alpha}")
+        self.window = window
+        self.alpha = alpha
+        self.spatial_attention = spatial_attention
+        self.auto_regressive = auto_regressive
+        length, channels = feature_shape
+        self.feature_shape = (length, channels)
+        self.embed_channels = embed_channels
+        if spatial_attention:
+            self.embed_fc = nn.Linear(length * channels, embed_channels, bias=False)
+            self.embed_bn = nn.BatchNorm1d(embed_channels)
+        self.last_attention: Optional[torch.Tensor] = None  # [B, N, W] weights of the latest call
+
+    def embed(self, feat: torch.Tensor) -> torch.Tensor:
+        """ψ: ``[B, N, L, C] -> [B, N, E]``."""
+        b, n = feat.shape[:2]
+        e = self.embed_bn(self.embed_fc(feat.reshape(b * n, -1)))
+        return F.leaky_relu(e, 0.1).view(b, n, -1)
+
+    def attend(self, feat: torch.Tensor, memory: torch.Tensor, circular: bool) -> torch.Tensor:
+        """Σ_j softmax(Ω_n)_j memory_j over the W-neighbourhood: ``[B, N, L, C]``."""
+        b, n = feat.shape[:2]
+        query, key = self.embed(feat), self.embed(memory)
+        half = self.window // 2
+        offsets = range(-half, half + 1)
+        sims = []
+        for off in offsets:  # W shifts of the whole scan (vectorised over points)
+            sim = (query * shift_neighbours(key, off, circular)).sum(-1)
+            valid = neighbour_valid(n, off, circular, feat.device)
+            sims.append(sim.masked_fill(~valid, float("-inf")))
+        weights = torch.softmax(torch.stack(sims, dim=-1), dim=-1)            # [B, N, W]
+        self.last_attention = weights.detach()
+        flat = memory.reshape(b, n, -1)
+        out = torch.zeros_like(flat)
+        for k, off in enumerate(offsets):
+            out = out + weights[..., k : k + 1] * shift_neighbours(flat, off, circular)
+        return out.view_as(memory)
+
+    def forward(self, feat: torch.Tensor, memory: Optional[torch.Tensor] = None,
+                circular: bool = False) -> Tuple[torch.Tensor, torch.Tensor]:
+        """``feat [B, N, L, C]``, ``memory`` (None on the first scan) -> ``(fused, new_memory)``."""
+        if memory is None:
+            self.last_attention = None
+            return feat, feat
+        if memory.shape != feat.shape:
+            raise ValueError(f"SPAAM memory has shape {tuple(memory.shape)} but the features have "
+                             f"{tuple(feat.shape)}; reset the state when the scan layout changes")
+        past = self.attend(feat, memory, circular) if self.spatial_attention else memory
+        fused = self.alpha * feat + (1.0 - self.alpha) * past
+        new_memory = fused if self.auto_regressive else feat
+        return fused, new_memory
+
+    def flops_per_point(self) -> int:
+        """FLOPs (2 x multiply-adds) per point of one update: two embeddings, W dots, W weighted sums."""
+        if not self.spatial_attention:
+            return 3 * self.feature_shape[0] * self.feature_shape[1]
+        lc = self.feature_shape[0] * self.feature_shape[1]
+        return 2 * (2 * lc * self.embed_channels + self.window * self.embed_channels + self.window * lc)
