@@ -5,4 +5,5 @@ from .group_points import group_points  # noqa: F401
 from .interpolate import three_nn_interpolate  # noqa: F401
 from .knn import knn  # noqa: F401
 from .scatter import scatter_max, scatter_mean, scatter_sum  # noqa: F401
+from .voxelize import Voxels, grid_size, voxelize  # noqa: F401
 from .boxes import *  # noqa: F401,F403  (box ops, see boxes.__all__)
