@@ -2,3 +2,4 @@
 from .sim2d_laser import Sim2DLaser  # noqa: F401
 from .jump_baseline import JumpDistanceDetector  # noqa: F401
 from .sim_rooms import SimRooms  # noqa: F401
+from .sim3d_lidar import Sim3DLidar  # noqa: F401
