@@ -39,9 +39,10 @@ def greedy_match(quality: np.ndarray, threshold: float, gt_ignore: np.ndarray = 
     """One frame's greedy one-to-one matching, detections taken by decreasing score (already sorted).
 
     ``quality [D, G]`` is higher-is-better (IoU, or minus a distance), a match needs ``> threshold``.
-    Default: a detection takes the best *unmatched* GT. ``voc=True``: it looks at its best GT overall
-    and is a false positive when that GT is already taken (PASCAL VOC / VoteNet rule). A detection
-    matched to an ignored GT (``gt_ignore``) is neither TP nor FP. Returns ``tp [D]``, ``ignored [D]``.
+    Default: a detection takes the best *unmatched* counting GT, else the best unmatched ignored GT
+    (``gt_ignore``), and is then neither TP nor FP. ``voc=True``: it looks at its best GT overall and
+    is a false positive when that GT is already taken (PASCAL VOC / VoteNet rule).
+    Returns ``tp [D] bool`` and ``ignored [D] bool``.
     """
     d, g = quality.shape
     tp = np.zeros(d, dtype=bool)
@@ -51,16 +52,19 @@ def greedy_match(quality: np.ndarray, threshold: float, gt_ignore: np.ndarray = 
     gt_ignore = np.zeros(g, dtype=bool) if gt_ignore is None else np.asarray(gt_ignore, dtype=bool)
     taken = np.zeros(g, dtype=bool)
     for i in range(d):  # sequential by nature: each match removes a GT for the later detections
-        q = quality[i] if voc else np.where(taken, -np.inf, quality[i])
-        j = int(np.argmax(q))
-        if q[j] > threshold:
-            if taken[j]:
-                continue  # voc rule: duplicate of a matched GT -> false positive
-            taken[j] = True
-            if gt_ignore[j]:
-                ignored[i] = True
-            else:
-                tp[i] = True
+        if voc:
+            j = int(np.argmax(quality[i]))
+            if quality[i, j] > threshold and not taken[j]:
+                taken[j] = True
+                ignored[i], tp[i] = gt_ignore[j], not gt_ignore[j]
+            continue
+        for pool in (~gt_ignore, gt_ignore):
+            q = np.where(taken | ~pool, -np.inf, quality[i])
+            j = int(np.argmax(q))
+            if q[j] > threshold:
+                taken[j] = True
+                ignored[i], tp[i] = gt_ignore[j], not gt_ignore[j]
+                break
     return tp, ignored
 
 
