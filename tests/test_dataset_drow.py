@@ -1,0 +1,88 @@
+"""DROW loader on a fixture in the release format (no real DROW file exists here), metric via DistanceAP."""
+import json
+
+import numpy as np
+import pytest
+
+from lidar3d.datasets.collate import collate
+from lidar3d.datasets.drow_dataset import DROWDataset, drow_angles
+from lidar3d.datasets.io import DataFormatError
+from lidar3d.registry import DATASETS, METRICS, build
+
+REC = "run_2015-11-26-15-52-55-l.bag"
+
+
+def write_recording(folder, num=30, annotated=(4, 9, 14, 19), seed=0):
+    """Scans with a person as a bump of short ranges at a known (r, phi); every 5th scan annotated."""
+    rng = np.random.default_rng(seed)
+    folder.mkdir(parents=True, exist_ok=True)
+    ang = drow_angles()
+    lines, wp, wc, wa, odom = [], [], [], [], []
+    for k in range(num):
+        seq = 1000 + 3 * k
+        r, phi = 3.0 + 0.05 * k, 0.2
+        ranges = np.full(450, 29.96)
+        ranges[np.abs(ang - phi) < 0.05] = r
+        lines.append(",".join([str(seq), f"{100 + k / 15:.6f}"] + [f"{v:.3f}" for v in ranges]))
+        odom.append(f"{seq},{100 + k / 15:.6f},{0.1 * k:.4f},0.0,{0.01 * k:.4f}")
+        if k in annotated:
+            wp.append(f"{seq},{json.dumps([[r, phi]])}")
+            wc.append(f"{seq},[]")
+            wa.append(f"{seq},{json.dumps([[2.0, -1.0]]) if k == 9 else '[]'}")
+    base = folder / REC
+    for ext, content in ((".csv", lines), (".wp", wp), (".wc", wc), (".wa", wa), (".odom2", odom)):
+        (folder / (REC + ext)).write_text("\n".join(content) + "\n")
+    return base
+
+
+def test_loader_and_metric(tmp_path):
+    write_recording(tmp_path / "train")
+    ds = build(dict(type="DROWDataset", data_root=str(tmp_path), split="train", num_scans=5, scan_stride=2,
+                    with_odometry=True), DATASETS)
+    assert len(ds) == 4
+    s = ds[0]                                           # annotated scan k = 4
+    assert s["scans"].shape == (5, 450) and s["scan_angles"].shape == (450,)
+    assert s["meta"]["scan_seqs"].tolist() == [1000, 1000, 1000, 1006, 1012]   # k = 0, 0, 0, 2, 4 (clamped)
+    np.testing.assert_allclose(np.diff(drow_angles()), np.deg2rad(0.5), rtol=1e-4)
+    assert drow_angles()[0] == pytest.approx(-np.deg2rad(112.25))
+    # the annotated person lies on the scan's short-range bump: same angle grid for scans and labels
+    c = s["gt_centers"][0]
+    phi = np.arctan2(c[1], c[0])
+    bump = s["scans"][-1] < 10
+    assert ds.angles[bump].min() <= phi <= ds.angles[bump].max()
+    assert np.hypot(*c) == pytest.approx(s["scans"][-1][bump][0], abs=1e-3)
+    np.testing.assert_allclose(s["meta"]["odometry"][-1], [0.4, 0.0, 0.04], atol=1e-6)
+    all3 = DROWDataset(str(tmp_path), classes=("person", "wheelchair", "walker"))
+    assert all3[1]["gt_labels"].tolist() == [0, 2] and all3[0]["gt_labels"].tolist() == [0]
+    samples = [ds[i] for i in range(len(ds))]
+    metric = build(dict(type="DistanceAP"), METRICS)
+    metric.process([dict(centers=x["gt_centers"], scores=np.ones(len(x["gt_centers"]))) for x in samples],
+                   collate(samples))
+    out = metric.evaluate()
+    assert out["AP_0.5"] == pytest.approx(1.0) and out["AP_0.3"] == pytest.approx(1.0)
+
+
+def test_bad_inputs(tmp_path):
+    base = write_recording(tmp_path / "train")
+    csv = tmp_path / "train" / (REC + ".csv")
+    good = csv.read_text().splitlines()
+    csv.write_text("\n".join(good[:2] + [good[2].rsplit(",", 1)[0]] + good[3:]) + "\n")
+    with pytest.raises(DataFormatError, match=r"\.bag\.csv:3: expected 452 values"):
+        DROWDataset(str(tmp_path))
+    csv.write_text("\n".join(good[:5] + [good[5].replace("29.960", "nan", 1)] + good[6:]) + "\n")
+    with pytest.raises(DataFormatError, match=r"\.bag\.csv:6: NaN in scan"):
+        DROWDataset(str(tmp_path))
+    csv.write_text("")
+    with pytest.raises(DataFormatError, match=r"\.bag\.csv: no scan"):
+        DROWDataset(str(tmp_path))
+    csv.write_text("\n".join(good) + "\n")
+    wp = tmp_path / "train" / (REC + ".wp")
+    lines = wp.read_text().splitlines()
+    wp.write_text("\n".join(lines[:1] + ["1027;[[1, 2]]"] + lines[2:]) + "\n")
+    with pytest.raises(DataFormatError, match=r"\.bag\.wp:2: expected '<seq>,\[\[r, phi\]"):
+        DROWDataset(str(tmp_path))
+    wp.write_text("\n".join(lines[:1] + ["1028,[[3.0, 0.2]]"] + lines[2:]) + "\n")
+    with pytest.raises(DataFormatError, match=r"annotated scan 1028 is not in"):
+        DROWDataset(str(tmp_path), classes=("person",))
+    with pytest.raises(DataFormatError, match="no DROW recording"):
+        DROWDataset(str(tmp_path), split="val")
