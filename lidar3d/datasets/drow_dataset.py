@@ -68,6 +68,26 @@ def read_scan_csv(path, num_beams: int = NUM_BEAMS):
     return seq, table[:, 1], table[:, 2:].astype(np.float32)
 
 
+def cache_path(base: str) -> str:
+    return base + ".csv.npz"
+
+
+def write_scan_cache(base: str) -> str:
+    """Parse ``<base>.csv`` once and store it as ``<base>.csv.npz`` (what ``create_data.py drow`` does)."""
+    seq, time, ranges = read_scan_csv(base + ".csv")
+    np.savez(cache_path(base), seq=seq, time=time, ranges=ranges)
+    return cache_path(base)
+
+
+def load_scans(base: str):
+    """Scans of a recording from the ``.npz`` cache when it is newer than the ``.csv``, else the csv."""
+    cache = cache_path(base)
+    if os.path.isfile(cache) and os.path.getmtime(cache) >= os.path.getmtime(base + ".csv"):
+        with np.load(cache, allow_pickle=False) as z:
+            return z["seq"], z["time"], z["ranges"]
+    return read_scan_csv(base + ".csv")
+
+
 def read_annotations(path) -> Dict[int, np.ndarray]:
     """``{seq: [[r, phi], ...] float32 [K, 2]}`` from a ``.wp``/``.wc``/``.wa`` file (``[]`` = nobody)."""
     require_file(path)
@@ -138,7 +158,7 @@ class DROWDataset(SkipBadFrames, BaseDataset):
         self.angles = drow_angles()
 
     def _load_recording(self, base: str) -> Dict:
-        seq, time, ranges = read_scan_csv(base + ".csv")
+        seq, time, ranges = load_scans(base)
         anns = {c: read_annotations(base + ext) for c, ext in ANNOTATION_FILES if c in self.CLASSES}
         first = anns[self.CLASSES[0]]
         for c, a in anns.items():

@@ -204,3 +204,30 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
                 meta["gt_num_laser_points"] = (d < self.visible_radius).sum(1).astype(np.int64)
         sample["meta"] = meta
         return sample
+
+
+def write_frame_association(subset_root: str, seq: str) -> str:
+    """Write ``timestamps/<seq>/frames_pc_im_laser.json``: for each cloud frame the nearest camera frame
+    and laser scan in time (the DR-SPAAM preprocessing output, read back by :class:`JRDBDataset`)."""
+    import json
+
+    ts = os.path.join(subset_root, "timestamps", seq)
+    pc = read_frame_times(os.path.join(ts, "frames_pc.json"))
+    img_path = os.path.join(ts, "frames_img.json")
+    img = read_frame_times(img_path) if os.path.isfile(img_path) else {}
+    img_ids = np.array(sorted(img))
+    img_t = np.array([img[i] for i in img_ids]) if len(img_ids) else np.zeros(0)
+    laser_t = read_laser_times(os.path.join(subset_root, "lasers", seq, "timestamps.txt"))
+    data = []
+    for frame in sorted(pc):
+        t = pc[frame]
+        k = nearest(laser_t, t)
+        entry = dict(frame_id=frame, timestamp=t, pc_frame=frame,
+                     laser_frame=dict(url=f"lasers/{seq}/{k:06d}.txt", name="laser_combined", timestamp=float(laser_t[k])))
+        if len(img_ids):
+            entry["im_frame"] = int(img_ids[nearest(img_t, t)])
+        data.append(entry)
+    path = os.path.join(ts, "frames_pc_im_laser.json")
+    with open(path, "w") as f:
+        json.dump(dict(data=data), f)
+    return path

@@ -19,8 +19,9 @@ _REQUIRED = ("P2", "R0_rect", "Tr_velo_to_cam")
 def read_kitti_calib(path) -> Dict[str, np.ndarray]:
     """Parse a calib file into float64 matrices keyed by name (``P0..P3, R0_rect, Tr_velo_to_cam, ...``).
 
-    Also adds 4x4 homogeneous ``R0_rect_4x4``, ``Tr_velo_to_cam_4x4`` and ``lidar2cam`` (their product)
-    and ``lidar2img`` (``P2 @ lidar2cam``, 3x4... stored 4x4 with a last unit row).
+    Also adds the derived 4x4 matrices of :func:`complete_calib`. A line that is not ``KEY: numbers``,
+    a matrix with the wrong number of values, or a missing P2 / R0_rect / Tr_velo_to_cam raises
+    :class:`DataFormatError` naming the file (and line).
     """
     require_file(path)
     calib: Dict[str, np.ndarray] = {}
@@ -45,6 +46,13 @@ def read_kitti_calib(path) -> Dict[str, np.ndarray]:
     missing = [k for k in _REQUIRED if k not in calib]
     if missing:
         raise DataFormatError(path, f"missing calibration matrices {missing}")
+    return complete_calib(calib)
+
+
+def complete_calib(calib: Dict[str, np.ndarray]) -> Dict[str, np.ndarray]:
+    """Add the derived 4x4 matrices: ``R0_rect_4x4``, ``Tr_velo_to_cam_4x4``, ``lidar2cam`` (their product)
+    and ``lidar2img`` (``P2 @ lidar2cam``; rows 0-2 are the 3x4 projection, row 3 is [0, 0, 0, 1])."""
+    calib = {k: np.asarray(v, dtype=np.float64) for k, v in calib.items()}
     r0 = np.eye(4)
     r0[:3, :3] = calib["R0_rect"]
     tr = np.eye(4)

@@ -23,7 +23,7 @@ from ..registry import DATASETS
 from .base import BaseDataset
 from .io.bin_reader import read_points_bin
 from .io.errors import DataFormatError, SkipBadFrames, require_file
-from .kitti_calib import frustum_mask, png_size, read_kitti_calib
+from .kitti_calib import complete_calib, frustum_mask, png_size, read_kitti_calib
 from .kitti_label import camera_boxes_to_lidar, read_kitti_label
 
 logger = logging.getLogger("lidar3d.datasets")
@@ -111,11 +111,11 @@ class KittiDataset(SkipBadFrames, BaseDataset):
         fid = self.frame_ids[index]
         if self.infos is not None:
             info = self.infos[index]
-            calib = {k: np.asarray(v, dtype=np.float64) for k, v in info["calib"].items()}
+            calib = complete_calib(info["calib"])
             annos = {k: np.asarray(v) for k, v in info["annos"].items()} if info.get("annos") else None
             if annos is not None:
                 annos["name"] = annos["name"].astype("<U16")
-            return calib, annos, tuple(info["image_shape"])
+            return calib, annos, tuple(info["image_shape"]) if info.get("image_shape") else None
         calib = read_kitti_calib(self._path("calib", fid, ".txt"))
         annos = read_kitti_label(self._path("label_2", fid, ".txt")) if self.has_labels else None
         image = self._path("image_2", fid, ".png")
