@@ -39,6 +39,11 @@ def voxel_majority_label(voxel_index: torch.Tensor, labels: torch.Tensor, num_vo
     return torch.where(counts.sum(1) > 0, best, torch.full_like(best, ignore_index))
 
 
+def _init_params(cls) -> set:
+    import inspect
+    return set(inspect.signature(cls).parameters)
+
+
 @MODELS.register()
 class Segmentor(nn.Module):
     """Semantic segmentation model (see module docstring).
@@ -61,7 +66,10 @@ class Segmentor(nn.Module):
         self.num_classes = int(num_classes)
         self.in_channels = int(in_channels)
         self.ignore_index = int(ignore_index)
-        self.backbone = build(backbone, BACKBONES, in_channels=self.in_channels)
+        extra = {}
+        if voxel_size is not None and "voxel_size" in _init_params(BACKBONES.get(backbone["type"])):
+            extra["voxel_size"] = voxel_size  # attention inside the backbone places tokens in metres
+        self.backbone = build(backbone, BACKBONES, in_channels=self.in_channels, **extra)
         self.input_type = getattr(self.backbone, "input_type", "sparse")
         if self.input_type not in ("sparse", "points"):
             raise ValueError(f"Segmentor: backbone {type(self.backbone).__name__} has input_type "
