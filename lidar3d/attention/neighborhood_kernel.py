@@ -1,0 +1,174 @@
+"""Softmax attention restricted to a neighbour list, with linear memory for backward.
+
+This is the one compute kernel shared by Local, BigBird and every level of GHA. For each query ``i``
+and its neighbour list ``idx[i]`` (``-1`` = no neighbour) it returns the *partial* softmax sums
+
+    m_i = max_j s_ij,   D_i = sum_j exp(s_ij - m_i),   Y_i = sum_j exp(s_ij - m_i) v_j,
+    s_ij = scale * q_i . k_j
+
+so that results over several neighbourhoods (GHA levels, BigBird parts) can be merged exactly as in
+online softmax (see ``partial_softmax.py``). ``m`` is a stabiliser, not a function value: the final
+``Y / D`` does not depend on it, so it is returned as non-differentiable.
+
+Why a custom autograd Function: the natural ``k[idx]`` gather is ``[N, K, H, E]`` -- 27x the size of
+``k`` for a 3x3x3 window -- and plain autograd would keep it (and the ``[N, K, H]`` weights) alive for
+backward. Here only ``q, k, v, idx`` and the ``[N, H]`` statistics are saved; the gathers are recomputed
+chunk by chunk in backward, and queries are processed in chunks so the transient gather stays below
+``chunk_elements``. Attention dropout draws its mask from a saved seed, so the mask is regenerated in
+backward instead of stored.
+"""
+from __future__ import annotations
+
+import contextlib
+from typing import Optional, Tuple
+
+import torch
+
+# Upper bound on elements of one transient [chunk, K, H, E] gather (fp32: 4 bytes each).
+DEFAULT_CHUNK_ELEMENTS = 1 << 24
+
+
+def _chunk_rows(n: int, k: int, h: int, e: int, budget: int) -> int:
+    return max(1, min(n, budget // max(1, k * h * e)))
+
+
+def _gather(x: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+    """``x[rows]`` for ``x [M, ...]`` and ``rows [n, K]`` via one ``index_select`` (faster on CPU)."""
+    return x.index_select(0, rows.reshape(-1)).view(rows.shape + x.shape[1:])
+
+
+def _no_autocast(device: torch.device):
+    """Disable autocast inside the kernel (it manages dtypes itself); no-op on devices without autocast."""
+    if device.type in ("cuda", "cpu"):
+        return torch.autocast(device_type=device.type, enabled=False)
+    return contextlib.nullcontext()
+
+
+def _dropout_keep(shape, p: float, seed: int, chunk_id: int, device) -> torch.Tensor:
+    """Bernoulli keep-mask of ``shape`` reproducible from ``(seed, chunk_id)``."""
+    if torch.device(device).type == "meta":  # shape-only execution (memory accounting)
+        return torch.empty(shape, dtype=torch.bool, device=device)
+    gen = torch.Generator(device=device)
+    gen.manual_seed((seed * 1000003 + chunk_id) % (1 << 63))
+    return torch.rand(shape, generator=gen, device=device) >= p
+
+
+class _NeighborhoodAttention(torch.autograd.Function):
+
+    @staticmethod
+    def forward(ctx, q, k, v, idx, scale: float, dropout_p: float, seed: int, chunk_elements: int):
+        n, h, e = q.shape
+        kk = idx.shape[1]
+        dv = v.shape[-1]
+        rows = _chunk_rows(n, kk, h, max(e, dv), chunk_elements)
+        acc = torch.promote_types(q.dtype, torch.float32)   # softmax statistics: fp32 (fp64 stays fp64)
+        y = q.new_zeros((n, h, dv), dtype=acc)
+        den = q.new_zeros((n, h), dtype=acc)
+        mx = q.new_full((n, h), float("-inf"), dtype=acc)
+        with _no_autocast(q.device):
+            for ci, a in enumerate(range(0, n, rows)):
+                b = min(n, a + rows)
+                ids = idx[a:b]
+                valid = (ids >= 0).unsqueeze(-1)                                   # [n, K, 1]
+                safe = ids.clamp(min=0)
+                s = torch.einsum("nhe,nkhe->nkh", q[a:b], _gather(k, safe)).to(acc) * scale  # [n, K, H]
+                s = s.masked_fill(~valid, float("-inf"))
+                m = s.amax(dim=1)                                                  # [n, H]
+                m_safe = torch.where(torch.isfinite(m), m, torch.zeros_like(m))
+                p = torch.exp(s - m_safe.unsqueeze(1))                             # invalid -> 0
+                den[a:b] = p.sum(dim=1)
+                mx[a:b] = m
+                if dropout_p > 0:
+                    keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device)
+                    p = p * keep / (1.0 - dropout_p)
+                y[a:b] = torch.einsum("nkh,nkhd->nhd", p.to(v.dtype), _gather(v, safe)).to(acc)
+        ctx.save_for_backward(q, k, v, idx, mx)
+        ctx.cfg = (scale, dropout_p, seed, rows)
+        ctx.mark_non_differentiable(mx)
+        return y, den, mx
+
+    @staticmethod
+    def backward(ctx, gy, gden, _gmx):
+        q, k, v, idx, mx = ctx.saved_tensors
+        scale, dropout_p, seed, rows = ctx.cfg
+        n, h, e = q.shape
+        dv = v.shape[-1]
+        need_q, need_k, need_v = ctx.needs_input_grad[:3]
+        acc = mx.dtype
+        gq = torch.zeros(q.shape, dtype=acc, device=q.device) if need_q else None
+        gk = torch.zeros(k.shape, dtype=acc, device=k.device) if need_k else None
+        gv = torch.zeros(v.shape, dtype=acc, device=v.device) if need_v else None
+        if gy is None:
+            gy = q.new_zeros((n, h, dv), dtype=acc)
+        if gden is None:
+            gden = q.new_zeros((n, h), dtype=acc)
+        gy, gden = gy.to(acc), gden.to(acc)
+        m_safe = torch.where(torch.isfinite(mx), mx, torch.zeros_like(mx))
+        with _no_autocast(q.device):
+            for ci, a in enumerate(range(0, n, rows)):
+                b = min(n, a + rows)
+                ids = idx[a:b]
+                valid = (ids >= 0).unsqueeze(-1)
+                safe = ids.clamp(min=0)
+                qc = q[a:b].to(acc)
+                kg = _gather(k, safe).to(acc)                                               # [n, K, H, E]
+                s = torch.einsum("nhe,nkhe->nkh", qc, kg) * scale
+                s = s.masked_fill(~valid, float("-inf"))
+                p = torch.exp(s - m_safe[a:b].unsqueeze(1))                        # [n, K, H]
+                vg = _gather(v, safe).to(acc)                                               # [n, K, H, Dv]
+                gyc = gy[a:b]
+                gpd = torch.einsum("nhd,nkhd->nkh", gyc, vg)                       # dL/d(dropped p)
+                if dropout_p > 0:
+                    keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device) / (1.0 - dropout_p)
+                    pd = p * keep
+                    gp = gpd * keep + gden[a:b].unsqueeze(1)
+                else:
+                    pd = p
+                    gp = gpd + gden[a:b].unsqueeze(1)
+                flat = safe.reshape(-1)
+                if need_v:
+                    gv.index_add_(0, flat, (pd.unsqueeze(-1) * gyc.unsqueeze(1)).reshape(-1, h, dv))
+                gs = p * gp * scale                                                # [n, K, H]
+                if need_q:
+                    gq[a:b] = torch.einsum("nkh,nkhe->nhe", gs, kg)
+                if need_k:
+                    gk.index_add_(0, flat, (gs.unsqueeze(-1) * qc.unsqueeze(1)).reshape(-1, h, e))
+        return (gq.to(q.dtype) if need_q else None, gk.to(k.dtype) if need_k else None,
+                gv.to(v.dtype) if need_v else None, None, None, None, None, None)
+
+
+def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, idx: torch.Tensor,
+                           scale: float, dropout_p: float = 0.0,
+                           chunk_elements: int = DEFAULT_CHUNK_ELEMENTS,
+                           ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Partial softmax attention of each query over its neighbour list.
+
+    Args:
+        q: ``[N, H, E]`` queries; k: ``[M, H, E]`` keys; v: ``[M, H, Dv]`` values (any float dtype).
+        idx: Long ``[N, K]`` indices into ``k``/``v``, ``-1`` where a query has fewer neighbours.
+        scale: logit scale (``1/sqrt(head_dim)``).
+        dropout_p: attention-weight dropout (applied to the weights in ``Y`` only, so ``Y / D`` is the
+            dropped-out softmax average, as in standard attention dropout).
+    Returns:
+        ``(Y [N, H, Dv], D [N, H], m [N, H])`` in float32 (float64 for float64 inputs); ``m = -inf`` for
+        a query with no neighbour.
+    """
+    if idx.dim() != 2 or idx.shape[0] != q.shape[0]:
+        raise ValueError(f"idx must be [N={q.shape[0]}, K], got {tuple(idx.shape)}")
+    if k.shape[:2] != v.shape[:2] or q.shape[1:] != k.shape[1:]:
+        raise ValueError(f"shape mismatch: q {tuple(q.shape)}, k {tuple(k.shape)}, v {tuple(v.shape)}")
+    seed = int(torch.randint(0, 1 << 62, (1,)).item()) if dropout_p > 0 else 0
+    return _NeighborhoodAttention.apply(q, k, v, idx.long(), float(scale), float(dropout_p), seed,
+                                        int(chunk_elements))
+
+
+def neighborhood_attention_reference(q, k, v, idx, scale: float) -> Tuple[torch.Tensor, ...]:
+    """Plain-autograd version of :func:`neighborhood_attention` (no dropout), for tests."""
+    valid = (idx >= 0).unsqueeze(-1)
+    safe = idx.clamp(min=0)
+    s = torch.einsum("nhe,nkhe->nkh", q, k[safe]) * scale
+    s = s.masked_fill(~valid, float("-inf"))
+    m = s.amax(dim=1).detach()
+    m_safe = torch.where(torch.isfinite(m), m, torch.zeros_like(m))
+    p = torch.exp(s - m_safe.unsqueeze(1))
+    return torch.einsum("nkh,nkhd->nhd", p, v[safe]), p.sum(1), m
