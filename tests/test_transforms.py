@@ -85,8 +85,12 @@ def test_object_sample_from_kitti_database(shared_data, tmp_path):
     db = create_gt_database(ds, str(tmp_path), "kitti")
     sample = ds[0]                                        # one pedestrian
     n_before = len(sample["gt_boxes"])
-    t = Compose([dict(type="ObjectSample", db_info_path=db, classes=ds.CLASSES, seed=0,
-                      sample_groups=dict(Car=1, Cyclist=1, Truck=1), min_points=dict(Car=5))])
+    groups = dict(Car=1, Cyclist=1, Truck=1)
+    hard_only = Compose([dict(type="ObjectSample", db_info_path=db, classes=ds.CLASSES, seed=0, sample_groups=groups)])
+    # the far car (21 px high) and the occluded cyclist fit no KITTI difficulty: only the truck is drawn
+    assert ds.CLASSES[hard_only(ds[0])["gt_labels"][-1]] == "Truck" and len(hard_only(ds[0])["gt_boxes"]) == 2
+    t = Compose([dict(type="ObjectSample", db_info_path=db, classes=ds.CLASSES, seed=0, max_difficulty=-1,
+                      sample_groups=groups, min_points=dict(Car=5))])
     out = t(sample)
     assert len(out["gt_boxes"]) == n_before + 3
     assert sorted(out["gt_labels"].tolist()) == [0, 1, 2, 3]

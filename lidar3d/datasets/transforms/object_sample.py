@@ -31,7 +31,8 @@ class ObjectSample(SeededTransform):
         classes: label space (``gt_labels`` index into it).
         sample_groups: wanted number of objects per class after sampling, e.g. ``dict(Car=15)``.
         min_points: database objects with fewer points are never drawn, e.g. ``dict(Car=5)``.
-        max_difficulty: drop database objects harder than this (KITTI difficulty 0/1/2; -1 unknown kept).
+        max_difficulty: keep database objects of KITTI difficulty 0..max_difficulty (objects fitting no
+            KITTI level, difficulty -1, are dropped); a negative value keeps every object (nuScenes).
         num_point_features: floats per database point (must match the scene's points).
     """
 
@@ -50,7 +51,7 @@ class ObjectSample(SeededTransform):
         self.db = {}
         for cls in self.sample_groups:
             pool = [e for e in infos.get(cls, []) if e["num_points"] >= min_points.get(cls, 1)
-                    and e.get("difficulty", -1) <= max_difficulty]
+                    and (max_difficulty < 0 or 0 <= e.get("difficulty", -1) <= max_difficulty)]
             self.db[cls] = pool
 
     def __call__(self, sample: dict) -> dict:
