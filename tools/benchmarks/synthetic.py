@@ -94,7 +94,7 @@ def _quality(args):
     from lidar3d.registry import DATASETS, MODELS, build
 
     cfg = Config.fromfile(args.drow_config)
-    cfg.merge_from_dotlist(list(args.drow_options))
+    cfg.merge_from_dotlist(list(args.drow_options), allow_new=True)
     test_cfg = (cfg.get("test_dataloader") or cfg["val_dataloader"])["dataset"]
     test_cfg = test_cfg.to_dict() if hasattr(test_cfg, "to_dict") else dict(test_cfg)
     test_cfg.update(num_samples=args.eval_samples, num_scans=1)
