@@ -77,12 +77,13 @@ def test_dontcare_and_neighbour_class_are_ignored():
     ped = {k: v[:80] for k, v in gt.items()}
     dt = _dets(ped, np.linspace(0.9, 0.2, 80), fp_boxes, [0.95, 0.95], fp_bbox)
     dt["name"][-1] = "Car"
-    ap = kitti_eval([gt], [dt], classes=("Pedestrian", "Car"), metrics=("bev",))
-    assert ap["Pedestrian_bev_easy_R40"] == pytest.approx(100.0)   # inside DontCare: not a false positive
+    ap = kitti_eval([gt], [dt], classes=("Pedestrian", "Car"), metrics=("2d", "bev"))
+    assert ap["Pedestrian_2d_easy_R40"] == pytest.approx(100.0)    # image metric: inside DontCare, no FP
+    assert ap["Pedestrian_bev_easy_R40"] < 100.0                   # BEV: the devkit's DontCare overlap is 0
     assert np.isnan(ap["Car_bev_easy_R40"])                        # only a Van: no counting Car GT
     dt["bbox"][-2] = [100, 0, 180, 100]                            # moved out of the DontCare region
-    ap = kitti_eval([gt], [dt], classes=("Pedestrian",), metrics=("bev",))
-    assert ap["Pedestrian_bev_easy_R40"] < 100.0
+    ap = kitti_eval([gt], [dt], classes=("Pedestrian",), metrics=("2d",))
+    assert ap["Pedestrian_2d_easy_R40"] < 100.0
 
 
 def test_difficulty_filters():

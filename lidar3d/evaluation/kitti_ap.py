@@ -9,9 +9,12 @@ height 40/25/25 px, maximum occlusion 0/1/2, maximum truncation 0.15/0.30/0.50) 
   Detections whose 2D box is lower than the minimum height are ignored the same way.
 * A first matching pass (each GT takes its best-scoring overlapping detection) collects TP scores;
   41 score thresholds are chosen from them at evenly spaced recall positions.
-* At every threshold a second pass (each GT takes its best-overlapping detection) counts TP/FP/FN;
-  unmatched detections that cover a ``DontCare`` region (2D intersection over detection area above the
-  class IoU threshold) are not false positives. Precision is made monotone over recall.
+* At every threshold a second pass (each GT takes its best-overlapping detection) counts TP/FP/FN.
+  ``DontCare`` rows never count as GT. For the image (``'2d'``) metric, unmatched detections covering a
+  DontCare region (intersection over detection area above the class threshold) are not false
+  positives; for BEV/3D the devkit computes that overlap with the DontCare placeholder box (location
+  -1000 m), which is always 0, so DontCare regions do not remove BEV/3D false positives here either.
+  Precision is made monotone over recall.
 * AP|R40 averages precision at recall 1/40..40/40, AP|R11 at 0, 0.1, ..., 1.0 (values in percent).
 
 The matching loops over the GTs of a frame only; thresholds and detections are vectorised.
@@ -37,9 +40,22 @@ NEIGHBOUR_CLASS = {"car": "van", "pedestrian": "person_sitting"}
 NUM_SAMPLE_POINTS = 41
 
 
-def _overlaps(gt_boxes: np.ndarray, dt_boxes: np.ndarray, metric: str) -> np.ndarray:
+def _image_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """IoU of 2D boxes ``a [G, 4]`` and ``b [D, 4]`` (l, t, r, b pixels): ``[G, D]``."""
+    inter = _box_overlap_on_first(a, b) * ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]))[:, None]
+    area_b = (b[:, 2] - b[:, 0]) * (b[:, 3] - b[:, 1])
+    union = ((a[:, 2] - a[:, 0]) * (a[:, 3] - a[:, 1]))[:, None] + area_b[None, :] - inter
+    return inter / np.maximum(union, 1e-12)
+
+
+def _overlaps(gt: Dict, dt: Dict, metric: str) -> np.ndarray:
+    """GT x detection overlaps ``[G, D]`` for ``metric`` in ``'2d'`` (image IoU), ``'bev'``, ``'3d'``."""
     from ..ops.boxes import box_iou_3d, box_iou_bev
 
+    if metric == "2d":
+        return _image_iou(np.asarray(gt["bbox"], dtype=np.float64).reshape(-1, 4),
+                          np.asarray(dt["bbox"], dtype=np.float64).reshape(-1, 4))
+    gt_boxes, dt_boxes = gt["boxes_lidar"], dt["boxes_lidar"]
     if len(gt_boxes) == 0 or len(dt_boxes) == 0:
         return np.zeros((len(gt_boxes), len(dt_boxes)))
     a = torch.as_tensor(np.asarray(gt_boxes, dtype=np.float64)[:, :7])
@@ -137,7 +153,8 @@ def _thresholds(scores: List[float], num_gt: int) -> np.ndarray:
 
 def kitti_eval(gt_annos: Sequence[Dict], dt_annos: Sequence[Dict], classes=("Car", "Pedestrian", "Cyclist"),
                metrics=("bev", "3d"), min_overlaps: Optional[Dict[str, float]] = None) -> Dict[str, float]:
-    """KITTI AP for every class, difficulty, metric, as ``{'Car_3d_moderate_R40': 76.1, ...}`` (percent).
+    """KITTI AP for every class, difficulty, metric (``'2d'`` image boxes, ``'bev'``, ``'3d'``), as
+    ``{'Car_3d_moderate_R40': 76.1, ...}`` (percent).
 
     Each GT anno has ``name, truncated, occluded, bbox [M, 4], boxes_lidar [M, 7]`` (DontCare rows
     included); each detection anno has ``name, bbox [K, 4], boxes_lidar [K, 7], score [K]``.
@@ -148,7 +165,9 @@ def kitti_eval(gt_annos: Sequence[Dict], dt_annos: Sequence[Dict], classes=("Car
     thr = dict(DEFAULT_MIN_OVERLAP, **(min_overlaps or {}))
     out: Dict[str, float] = {}
     for metric in metrics:
-        ovs = [_overlaps(g["boxes_lidar"], d["boxes_lidar"], metric) for g, d in zip(gt_annos, dt_annos)]
+        if metric not in ("2d", "bev", "3d"):
+            raise KeyError(f"kitti_eval: unknown metric {metric!r} (2d, bev, 3d)")
+        ovs = [_overlaps(g, d, metric) for g, d in zip(gt_annos, dt_annos)]
         for cls in classes:
             for diff, dname in enumerate(DIFFICULTIES):
                 cleaned = [_clean(g, d, cls, diff) for g, d in zip(gt_annos, dt_annos)]
@@ -164,6 +183,7 @@ def kitti_eval(gt_annos: Sequence[Dict], dt_annos: Sequence[Dict], classes=("Car
                 tp = np.zeros(len(thresholds), dtype=np.int64)
                 fp, fn = tp.copy(), tp.copy()
                 for ov, (ig_gt, ig_dt, dc), d in zip(ovs, cleaned, dt_annos):
+                    dc = dc if metric == "2d" else dc[:0]
                     a, b, c = _second_pass(ov, ig_gt, ig_dt, d["score"], d["bbox"], dc, thresholds, thr[cls])
                     tp += a
                     fp += b
