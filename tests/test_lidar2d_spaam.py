@@ -71,7 +71,7 @@ def test_template_is_causal_and_streaming_equals_batched():
     torch.manual_seed(0)
     model = DRSPAAM(alpha=0.5, window=5, stride=2, **TINY).eval()
     scans = _scans(t=6)
-    idx = model.centre_index(90, "cpu").expand(2, -1)
+    idx = model.centre_index(ANGLES).expand(2, -1)
     with torch.no_grad():
         batched = model.forward_sequence(scans, ANGLES, idx)
         state, templates = None, []
@@ -110,10 +110,10 @@ def test_drow_t5_streaming_equals_batched_and_repeats_oldest():
 
 def test_spaam_cost_is_linear_in_points():
     model = DRSPAAM(**TINY)
-    f1, f2 = model.flops_per_scan(450)["spaam"], model.flops_per_scan(900)["spaam"]
+    f1, f2 = model.flops_per_scan(torch.zeros(450))["spaam"], model.flops_per_scan(torch.zeros(900))["spaam"]
     assert f2 == pytest.approx(2 * f1)
     full = DRSPAAM()
-    flops = full.flops_per_scan(450)
+    flops = full.flops_per_scan(ANGLES.new_zeros(450))
     total = sum(flops.values())
     assert 19e9 < total - flops["spaam"] < 20.5e9     # the thesis network: ~19.8 GFLOP per 450-point scan
     assert flops["spaam"] / total < 0.05

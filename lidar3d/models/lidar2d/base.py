@@ -38,7 +38,8 @@ MEAN_BOX_WIDTH, MEAN_BOX_LENGTH = 0.5, 0.9
 class Laser2DDetector(nn.Module):
     """Base of DROW / DR-SPAAM; see the module docstring. Not registered itself."""
 
-    def __init__(self, cutout: Optional[dict] = None, stride: int = 1, channels=THESIS_CHANNELS,
+    def __init__(self, cutout: Optional[dict] = None, stride: int = 1, min_spacing_deg: Optional[float] = None,
+                 channels=THESIS_CHANNELS,
                  fuse_after: int = 2, dropout: float = 0.5, box_head: bool = False,
                  pos_radius: float = 0.4, neg_radius: Optional[float] = None, reg_loss: str = "l1",
                  cls_weight: float = 1.0, reg_weight: float = 1.0, box_weight: float = 1.0,
@@ -52,6 +53,7 @@ class Laser2DDetector(nn.Module):
         if reg_loss not in ("l1", "l2"):
             raise ValueError(f"reg_loss must be 'l1' or 'l2', got {reg_loss!r}")
         self.stride = int(stride)
+        self.min_spacing_deg = min_spacing_deg
         self.max_range = float(self.cutout_cfg["max_range"])
         self.net = CutoutNet(self.cutout_cfg["num_points"], channels, fuse_after, dropout, box_head)
         self.target_cfg = dict(pos_radius=pos_radius, neg_radius=neg_radius)
@@ -67,15 +69,25 @@ class Laser2DDetector(nn.Module):
         """``make_cutouts`` with this model's cutout config."""
         return make_cutouts(scans, angles, centre_index, centre_ranges, **self.cutout_cfg)
 
-    def centre_index(self, num_beams: int, device) -> torch.Tensor:
-        """All centre beams at this model's spatial stride: ``[N]``."""
-        return subsample_index(num_beams, self.stride, device)
+    def stride_for(self, angles: torch.Tensor) -> int:
+        """Spatial stride on this angular grid: ``stride``, raised so that centre beams are at least
+        ``min_spacing_deg`` apart when that is set (e.g. 0.5 keeps DROW's 0.5° grid and takes every
+        2nd beam of JRDB's 0.33°), so one preset suits sensors of any resolution."""
+        stride = self.stride
+        if self.min_spacing_deg is not None and angles.shape[-1] > 1:
+            spacing = math.degrees(float(angles[-1] - angles[0]) / (angles.shape[-1] - 1))
+            stride = max(stride, int(math.ceil(self.min_spacing_deg / spacing - 1e-6)))
+        return stride
+
+    def centre_index(self, angles: torch.Tensor) -> torch.Tensor:
+        """All centre beams at this model's spatial stride on the grid ``angles [P]``: ``[N]``."""
+        return subsample_index(angles.shape[-1], self.stride_for(angles), angles.device)
 
     def is_circular(self, angles: torch.Tensor, centre_index: torch.Tensor) -> bool:
         """Whether the centre beams wrap around (360° scan, full strided grid)."""
-        num = angles.shape[-1]
-        return (is_full_circle(angles) and num % self.stride == 0
-                and centre_index.shape[-1] == num // self.stride
+        num, stride = angles.shape[-1], self.stride_for(angles)
+        return (is_full_circle(angles) and num % stride == 0
+                and centre_index.shape[-1] == num // stride
                 and bool((centre_index[..., :1] == 0).all()))
 
     # ----------------------------------------------------------------------- batch helpers
@@ -100,7 +112,7 @@ class Laser2DDetector(nn.Module):
 
     def _crop_index(self, scans: torch.Tensor, angles: torch.Tensor, gt_centers: List) -> torch.Tensor:
         """``[B, K]`` contiguous centre beams per sample (training crops)."""
-        full = self.centre_index(scans.shape[-1], scans.device)
+        full = self.centre_index(angles)
         num, k = full.shape[0], min(int(self.train_crop), full.shape[0])
         circular = is_full_circle(angles)
         starts = []
@@ -130,7 +142,7 @@ class Laser2DDetector(nn.Module):
         if self.train_crop and self.training:
             index = self._crop_index(scans, angles, gt_centers)
         else:
-            index = self.centre_index(scans.shape[-1], device).expand(scans.shape[0], -1)
+            index = self.centre_index(angles).expand(scans.shape[0], -1)
         out = self.forward_sequence(scans, angles, index)
         ranges = torch.gather(scans[:, -1], 1, index)
         gt_boxes = None
@@ -203,7 +215,7 @@ class Laser2DDetector(nn.Module):
         scans, angles = self._batch_inputs(batch)
         device = next(self.parameters()).device
         scans, angles = scans.to(device), angles.to(device)
-        index = self.centre_index(scans.shape[-1], device).expand(scans.shape[0], -1)
+        index = self.centre_index(angles).expand(scans.shape[0], -1)
         out = self.forward_sequence(scans, angles, index)
         ranges = torch.gather(scans[:, -1], 1, index)
         return self.detections(out, ranges, angles[index])
@@ -215,8 +227,11 @@ class Laser2DDetector(nn.Module):
     def step(self, scan: torch.Tensor, angles: torch.Tensor, centre_index: torch.Tensor, state=None):
         raise NotImplementedError
 
-    def flops_per_scan(self, num_beams: int) -> Dict[str, float]:
-        """Network FLOPs for one streaming step on a ``num_beams`` scan (convs, fusion, heads)."""
-        n = len(range(0, num_beams, self.stride))
+    def num_centres(self, angles: torch.Tensor) -> int:
+        return len(range(0, angles.shape[-1], self.stride_for(angles)))
+
+    def flops_per_scan(self, angles: torch.Tensor) -> Dict[str, float]:
+        """Network FLOPs for one streaming step on the grid ``angles [P]`` (convs, fusion, heads)."""
+        n = self.num_centres(angles)
         per = self.net.flops_per_cutout()
         return {k: float(v * n) for k, v in per.items()}

@@ -59,8 +59,8 @@ class DRSPAAM(Laser2DDetector):
         fused, memory = self._fuse_step(scan, angles, centre_index, state, circular)
         return self.net.heads(self.net.stage_b(fused)), memory
 
-    def flops_per_scan(self, num_beams):
-        flops = super().flops_per_scan(num_beams)
-        n = len(range(0, num_beams, self.stride))
+    def flops_per_scan(self, angles):
+        flops = super().flops_per_scan(angles)
+        n = self.num_centres(angles)
         flops["spaam"] = float(self.spaam.flops_per_point() * n)
         return flops

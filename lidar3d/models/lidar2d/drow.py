@@ -48,7 +48,7 @@ class DROW(Laser2DDetector):
         new_state = scans[:, -(self.num_frames - 1):] if self.num_frames > 1 else None
         return out, new_state
 
-    def flops_per_scan(self, num_beams):
-        flops = super().flops_per_scan(num_beams)
+    def flops_per_scan(self, angles):
+        flops = super().flops_per_scan(angles)
         flops["stage_a"] *= self.num_frames
         return flops

@@ -30,13 +30,12 @@ def shift_neighbours(x: torch.Tensor, offset: int, circular: bool) -> torch.Tens
         return x
     if circular:
         return torch.roll(x, shifts=-offset, dims=1)
-    n = x.shape[1]
+    if abs(offset) >= x.shape[1]:
+        return torch.zeros_like(x)
     pad = [0, 0] * (x.dim() - 2)
     if offset > 0:
-        body = x[:, offset:]
-        return F.pad(body, pad + [0, min(offset, n)])
-    body = x[:, : n + offset]
-    return F.pad(body, pad + [min(-offset, n), 0])
+        return F.pad(x[:, offset:], pad + [0, offset])
+    return F.pad(x[:, :offset], pad + [-offset, 0])
 
 
 def neighbour_valid(num: int, offset: int, circular: bool, device) -> torch.Tensor:
