@@ -4,7 +4,8 @@ Per class (Car/Pedestrian/Cyclist, IoU 0.7/0.5/0.5), difficulty (Easy/Moderate/H
 height 40/25/25 px, maximum occlusion 0/1/2, maximum truncation 0.15/0.30/0.50) and metric (BEV,
 3D rotated IoU):
 
-* GT of the class inside the difficulty count; GT of the class outside it, and the neighbour classes
+* GT of the class inside the difficulty count (2D height >= the minimum, occlusion and truncation <=
+  the maxima); GT of the class outside it, and the neighbour classes
   (Van for Car, Person_sitting for Pedestrian), are *ignored*: matching them is neither TP nor FP.
   Detections whose 2D box is lower than the minimum height are ignored the same way.
 * A first matching pass (each GT takes its best-scoring overlapping detection) collects TP scores;
@@ -81,13 +82,13 @@ def _clean(gt: Dict, dt: Dict, cls: str, diff: int):
     same = gt_names == cls_l
     neighbour = gt_names == NEIGHBOUR_CLASS.get(cls_l, "\0")
     hard = (gt["occluded"] > MAX_OCCLUSION[diff]) | (gt["truncated"] > MAX_TRUNCATION[diff]) | \
-           (height <= MIN_HEIGHT[diff])
+           (height < MIN_HEIGHT[diff])
     ig_gt = np.full(len(gt_names), -1, dtype=np.int64)
     ig_gt[neighbour | (same & hard)] = 1
     ig_gt[same & ~hard] = 0
     dc = gt["bbox"][gt_names == "dontcare"]
     dt_names = np.char.lower(dt["name"].astype(str))
-    dt_height = np.abs(dt["bbox"][:, 3] - dt["bbox"][:, 1])
+    dt_height = np.trunc(np.abs(dt["bbox"][:, 3] - dt["bbox"][:, 1]))   # the devkit stores it as int32
     ig_dt = np.where(dt_names == cls_l, 0, -1)
     ig_dt[dt_height < MIN_HEIGHT[diff]] = 1
     return ig_gt, ig_dt, dc
