@@ -191,7 +191,8 @@ class Sim3DLidar(BaseDataset):
                                     np.concatenate([oid(SEM["building"], none(len(w.buildings))), prims.box_id]),
                                     prims.cylinders, prims.cylinder_id, prims.spheres, prims.sphere_id)
         names = np.array(["car"] * nc + ["pedestrian"] * npd + ["cyclist"] * ny)
-        return dict(prims=prims, prims_with_buildings=with_buildings, buildings=w.buildings, building_id=oid(SEM["building"], none(len(w.buildings))),
+        return dict(prims=prims, prims_with_buildings=with_buildings, person_parts=(cyl_p, ped_torso, ped_head),
+                    buildings=w.buildings, building_id=oid(SEM["building"], none(len(w.buildings))),
                     boxes=boxes, names=names, person_slice=slice(nc, nc + npd), ego=w.ego[step])
 
     def lidar_points(self, seq: int, step: int, obj: Dict[str, Any]):
@@ -284,7 +285,9 @@ class Sim3DLidar(BaseDataset):
 
         # Camera: person boxes with occlusion by nearer objects, and the noisy detector.
         occluders = np.concatenate([boxes, self._static_occluders(obj, ego)])
-        cbox, cdepth, cok = image_boxes(box_corners_3d(occluders), self.K, self.T_cam_from_lidar, self.image_size)
+        corners = box_corners_3d(occluders)
+        corners[ps] = self._person_part_corners(obj, ego)     # people: the tighter hull of their body parts
+        cbox, cdepth, cok = image_boxes(corners, self.K, self.T_cam_from_lidar, self.image_size)
         vis_frac = visible_fraction(cbox, cdepth, cok, self.image_size, cell=max(8, self.image_size[0] // 94))
         cam_sel = np.zeros(len(occluders), bool)
         cam_sel[person_ids] = cok[person_ids] & (vis_frac[person_ids] >= self.min_visible)
@@ -309,6 +312,30 @@ class Sim3DLidar(BaseDataset):
                     gt_boxes=boxes[keep].astype(np.float32), gt_labels=gt_labels, scans=scans,
                     scan_angles=self.scan_angles.copy(), gt_centers=centers[sel].astype(np.float32),
                     gt_bboxes_2d=gt_2d, meta=meta)
+
+    def _person_part_corners(self, obj, ego) -> np.ndarray:
+        """[Np, 8, 3] (ego frame): corners of the axis-aligned hull of each person's limbs, torso and head
+        in the person's own frame, which bounds the body far tighter than the box of all gait poses."""
+        cyl, torso, head = obj["person_parts"]
+        n = len(torso)
+        if n == 0:
+            return np.zeros((0, 8, 3))
+        r = cyl[..., 4:5]
+        lo = [np.concatenate([cyl[..., :2] - r, cyl[..., 2:3]], -1), torso[:, None, :3] - torso[:, None, 3:6] / 2,
+              head[:, None, :3] - head[:, None, 3:4]]
+        hi = [np.concatenate([cyl[..., :2] + r, cyl[..., 3:4]], -1), torso[:, None, :3] + torso[:, None, 3:6] / 2,
+              head[:, None, :3] + head[:, None, 3:4]]
+        # limbs and head are round, so their world AABBs are exact; the torso box is rotated: use its corners
+        tc = box_corners_3d(torso)                                                   # [Np, 8, 3]
+        pts_lo = np.concatenate([lo[0], lo[2], tc], 1)
+        pts_hi = np.concatenate([hi[0], hi[2], tc], 1)
+        pts = np.concatenate([pts_lo, pts_hi, np.concatenate([pts_lo[..., :1], pts_hi[..., 1:2], pts_lo[..., 2:]], -1),
+                              np.concatenate([pts_hi[..., :1], pts_lo[..., 1:2], pts_hi[..., 2:]], -1)], 1)
+        flat = self.to_ego(pts.reshape(-1, 3), ego).reshape(n, -1, 3)
+        # 8 corners of the ego-frame AABB of all those points: the projection of a hull of the hull
+        mn, mx = flat.min(1), flat.max(1)
+        sign = np.array([[i, j, k] for i in (0, 1) for j in (0, 1) for k in (0, 1)])
+        return np.where(sign[None].astype(bool), mx[:, None], mn[:, None])
 
     def _static_occluders(self, obj, ego) -> np.ndarray:
         """Boxes [S, 7] (ego frame) around static cylinders (trunks, poles, bins) that can hide people."""
