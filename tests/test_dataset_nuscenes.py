@@ -56,6 +56,9 @@ def test_boxes_hold_points_and_velocity(nusc_root):
         n = count_points_in_boxes(torch.from_numpy(s["points"][:, :3]), torch.from_numpy(s["gt_boxes"][:, :7]))
         assert int(n[0]) > 0
     assert int(n[0]) == 300
+    # global yaw 0.3; keyframe 2: ego yaw 0.1 + 0.4 * 0.5 = 0.3, lidar mounted at -pi/2 -> yaw pi/2 in the lidar
+    assert np.cos(s["gt_boxes"][0, 6] - np.pi / 2) == pytest.approx(1.0, abs=1e-6)
+    np.testing.assert_allclose(s["gt_boxes"][0, 3:6], [4.0, 2.0, 2.0], atol=1e-6)     # (w, l, h) -> (l, w, h)
     v_global = (info["car2"][:2] - info["car1"][:2]) / 0.5
     r = np.linalg.inv(info["lidar2global"][3])[:3, :3]
     np.testing.assert_allclose(s["gt_boxes"][0, 7:9], (r @ np.r_[v_global, 0])[:2], rtol=1e-4, atol=1e-4)

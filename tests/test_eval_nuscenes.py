@@ -30,6 +30,7 @@ def test_perfect_and_empty_predictions(tmp_path, shared_data):
     assert perfect["nuscenes/AP_car"] == pytest.approx(1.0)
     assert perfect["nuscenes/mAP"] == pytest.approx(0.1)        # 1 of the 10 classes has GT
     assert perfect["nuscenes/car_trans_err"] < 1e-3 and perfect["nuscenes/car_vel_err"] < 1e-3
+    assert perfect["nuscenes/car_orient_err"] < 1e-3 and perfect["nuscenes/car_scale_err"] < 1e-3
     doc = json.load(open(tmp_path / "results_nusc.json"))
     assert set(doc["meta"]) == {"use_camera", "use_lidar", "use_radar", "use_map", "use_external"}
     box = doc["results"]["s2"][0]

@@ -17,7 +17,7 @@ def kitti_difficulty(annos: Dict, keep: np.ndarray) -> np.ndarray:
     occ, trunc = annos["occluded"][keep], annos["truncated"][keep]
     out = np.full(len(height), -1, dtype=np.int64)
     for level, (h, o, t) in reversed(list(enumerate(zip((40, 25, 25), (0, 1, 2), (0.15, 0.3, 0.5))))):
-        out[(height > h) & (occ <= o) & (trunc <= t)] = level
+        out[(height >= h) & (occ <= o) & (trunc <= t)] = level
     return out
 
 
