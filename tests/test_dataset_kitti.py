@@ -101,3 +101,18 @@ def test_bad_inputs_name_file_and_line(shared_data, tmp_path):
     calib.write_text(calib.read_text().replace("R0_rect:", "R0_rect: 1.0"))
     with pytest.raises(DataFormatError, match=r"calib/000001\.txt:5: R0_rect has 10 values"):
         read_kitti_calib(calib)
+
+
+def test_skip_bad_frame_is_logged(shared_data, tmp_path, caplog):
+    root = _copy_frame(shared_data, tmp_path)
+    for sub, ext in (("velodyne", "bin"), ("label_2", "txt"), ("calib", "txt")):
+        src = root / f"training/{sub}/000001.{ext}"
+        (root / f"training/{sub}/000002.{ext}").write_bytes(src.read_bytes())
+    (root / "training/velodyne/000001.bin").write_bytes(b"\0" * 17)          # truncated
+    ds = KittiDataset(str(root), frame_ids=["000001", "000002"], skip_bad=True)
+    with caplog.at_level("WARNING", logger="lidar3d.datasets"):
+        s = ds[0]
+    assert s["meta"]["frame_id"] == "000002"
+    assert "skipping bad frame 0" in caplog.text and "000001.bin" in caplog.text
+    with pytest.raises(DataFormatError):
+        KittiDataset(str(root), frame_ids=["000001", "000002"])[0]
