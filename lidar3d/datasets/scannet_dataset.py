@@ -16,6 +16,7 @@ Both give axis-aligned ``points [N, 6]`` (colour scaled to 0..1 unless ``normali
 from __future__ import annotations
 
 import json
+import logging
 import os
 from typing import Dict, List, Optional, Sequence
 
@@ -114,6 +115,10 @@ class ScanNetDataset(_ScanNetBase):
         if os.path.isfile(ann_file):
             with open(ann_file) as f:
                 self.infos = {e["scene_id"]: e for e in json.load(f)["scenes"]}
+        else:
+            logging.getLogger("lidar3d.datasets").warning(
+                "ScanNetDataset: %s not found; scenes are used without axis alignment and object classes are "
+                "the majority semantic label (run tools/create_data.py scannet to write it)", ann_file)
 
     def get_sample(self, index: int) -> Dict:
         sid = self.scene_ids[index]

@@ -243,6 +243,8 @@ class KittiMetric(BaseMetric):
         self.metrics = tuple(metrics)
         self.min_overlaps = min_overlaps
         self.result_dir = result_dir
+        if "3d" not in self.metrics:
+            self.primary = f"kitti/mAP_{self.metrics[0]}_moderate_R40"
 
     def process(self, predictions, batch) -> None:
         from .kitti_result_writer import predictions_to_kitti_annos, write_kitti_results
