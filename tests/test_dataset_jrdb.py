@@ -62,6 +62,9 @@ def test_fixture_labels_laser_and_camera(tmp_path, shared_data):
     assert r == pytest.approx(np.hypot(*boxes[0, :2]), rel=1e-5)
     assert s1["meta"]["image_frame"] == 1 and s1["gt_bboxes_2d"].tolist() == [[100, 50, 140, 170]]
     assert s1["meta"]["detections_2d"]["scores"].tolist() == pytest.approx([0.9, 0.3])
+    laser_only = JRDBDataset(str(tmp_path), sequences=[SEQ], load_points=False)[0]
+    assert "points" not in laser_only and laser_only["scans"].shape == (1, 1091)
+    np.testing.assert_array_equal(laser_only["meta"]["gt_num_laser_points"], s0["meta"]["gt_num_laser_points"])
 
 
 def test_bad_inputs(tmp_path, shared_data):

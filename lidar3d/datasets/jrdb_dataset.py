@@ -64,6 +64,7 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
         load_laser: ``True``, ``False`` or ``'auto'`` (when ``lasers/<seq>`` exists).
         num_scans / scan_stride: temporal 2D-laser input (DR-SPAAM on JRDB: 10 and 1).
         calibration: ``'dr_spaam'`` constants or ``'lidars_yaml'``.
+        load_points: read the two 3D clouds (False for 2D-laser-only training: much faster).
         missing: ``'error'`` or ``'skip'`` for split sequences that are not on disk.
     """
 
@@ -72,13 +73,13 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
     def __init__(self, data_root: str, split: str = "thesis_train", sequences: Optional[Sequence[str]] = None,
                  subset: str = "train_dataset", labels: Union[bool, str] = "auto", load_laser: Union[bool, str] = "auto",
                  num_scans: int = 1, scan_stride: int = 1, calibration: str = "dr_spaam",
-                 laser_visible_radius: float = 0.5, missing: str = "error", skip_bad: bool = False,
-                 pipeline=None, test_mode: bool = False):
+                 laser_visible_radius: float = 0.5, load_points: bool = True, missing: str = "error",
+                 skip_bad: bool = False, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         self.root = os.path.join(str(data_root), subset)
         self.labels_mode, self.laser_mode = labels, load_laser
         self.num_scans, self.scan_stride = num_scans, scan_stride
-        self.visible_radius, self.skip_bad = laser_visible_radius, skip_bad
+        self.visible_radius, self.skip_bad, self.load_clouds = laser_visible_radius, skip_bad, load_points
         self.calib = load_calibration(calibration, self.root)
         if sequences is None:
             if split == "all":
@@ -168,7 +169,7 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
     def get_sample(self, index: int) -> Dict:
         seq, frame = self.frames[index]
         info = self._seq[seq]
-        sample = dict(points=self.load_points(seq, frame))
+        sample = dict(points=self.load_points(seq, frame)) if self.load_clouds else {}
         meta = dict(dataset="jrdb", sequence=seq, frame=frame, frame_id=f"{seq}/{frame:06d}")
         if info["labels"] is not None:
             objs = info["labels"].get(f"{frame:06d}.pcd", [])

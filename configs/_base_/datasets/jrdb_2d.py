@@ -3,7 +3,8 @@
 # For the thesis's 2D-vs-3D comparison evaluate with JRDBMetric (centroid AP) on base-frame centres instead.
 dataset_type = 'JRDBDataset'
 data_root = 'data/jrdb/'
-common = dict(type=dataset_type, data_root=data_root, labels=True, load_laser=True, num_scans=10, scan_stride=1)
+common = dict(type=dataset_type, data_root=data_root, labels=True, load_laser=True, load_points=False, num_scans=10,
+              scan_stride=1)
 train_dataloader = dict(batch_size=8, num_workers=4, shuffle=True, dataset=dict(**common, split='thesis_train'))
 val_dataloader = dict(batch_size=8, num_workers=2, shuffle=False,
                       dataset=dict(**common, split='thesis_test', test_mode=True))
