@@ -5,7 +5,7 @@ import torch
 
 from lidar3d.datasets.collate import collate
 from lidar3d.datasets.synthetic import SimRooms
-from lidar3d.datasets.synthetic.sim_rooms import CLASSES, DET_CLASSES, ROOM_TYPES
+from lidar3d.datasets.synthetic.sim_rooms import DET_CLASSES, ROOM_TYPES, SEG_CLASSES
 from lidar3d.ops.boxes import points_in_boxes
 from lidar3d.registry import DATASETS, build
 
@@ -23,17 +23,25 @@ def test_sample_contract(rooms):
         assert s["points"].shape == (n, 6) and s["points"].dtype == np.float32 and 15000 <= n <= 20000
         assert s["pts_semantic_mask"].shape == (n,) and s["pts_semantic_mask"].dtype == np.int64
         assert s["pts_instance_mask"].shape == (n,)
-        assert s["pts_semantic_mask"].min() >= -1 and s["pts_semantic_mask"].max() < len(CLASSES)
+        assert s["pts_semantic_mask"].min() >= -1 and s["pts_semantic_mask"].max() < len(SEG_CLASSES)
         assert 0 <= s["points"][:, 3:].min() and s["points"][:, 3:].max() <= 1
         assert s["gt_boxes"].shape[1] == 7 and (s["gt_boxes"][:, 6] == 0).all()
         assert len(s["gt_labels"]) == len(s["gt_boxes"]) and (s["gt_labels"] < len(DET_CLASSES)).all()
         # floor at z = 0 and walls present
         sem = s["pts_semantic_mask"]
-        assert (sem == CLASSES.index("floor")).sum() > 0.05 * n and (sem == CLASSES.index("wall")).sum() > 0.1 * n
-        assert abs(np.median(s["points"][sem == CLASSES.index("floor"), 2])) < 0.02
-    assert ds.metainfo["det_classes"] == DET_CLASSES
+        assert (sem == SEG_CLASSES.index("floor")).sum() > 0.05 * n and (sem == SEG_CLASSES.index("wall")).sum() > 0.1 * n
+        assert abs(np.median(s["points"][sem == SEG_CLASSES.index("floor"), 2])) < 0.02
+    assert ds.metainfo["det_classes"] == DET_CLASSES == ds.metainfo["classes"]
+    assert ds.metainfo["seg_classes"] == SEG_CLASSES
+
     batch = collate(samples[:2])
     assert batch["points"].shape[1] == 7 and len(batch["gt_boxes"]) == 2
+
+
+def test_label_spaces_match_the_scannet_loader():
+    from lidar3d.datasets import scannet_classes
+    assert SEG_CLASSES == scannet_classes.SEG_CLASSES
+    assert DET_CLASSES == scannet_classes.DET_CLASSES
 
 
 def test_boxes_contain_their_instance_points(rooms):
@@ -46,7 +54,7 @@ def test_boxes_contain_their_instance_points(rooms):
             assert own.sum() >= 5
             assert inside[own, m].mean() > 0.99                 # noise is 5 mm, margin 3 cm
             # labels agree: the instance's points carry the box's class
-            assert (s["pts_semantic_mask"][own] == CLASSES.index(DET_CLASSES[s["gt_labels"][m]])).all()
+            assert (s["pts_semantic_mask"][own] == s["gt_labels"][m] + 2).all()
 
 
 def test_determinism_and_disjoint_splits():

@@ -7,9 +7,10 @@ on the visible surfaces (object bottoms, wall and floor behind or under furnitur
 jittered by 5 mm, and coloured per class and instance with per-point noise and a mild height shading.
 Small unlabelled clutter on tables and desks gets the ignore label -1, as unannotated ScanNet points do.
 
-Labels use the 20 ScanNet benchmark classes (``CLASSES``, ids 0-19 in ``pts_semantic_mask``); the
+Labels use the 20 ScanNet benchmark classes (``SEG_CLASSES``, ids 0-19 in ``pts_semantic_mask``); the
 axis-aligned instance boxes ``gt_boxes [M, 7]`` (yaw 0) of the 18 object classes carry ``gt_labels``
-indexed into ``DET_CLASSES`` (ScanNet's detection label space: no wall, no floor).
+indexed into ``DET_CLASSES`` (= ``CLASSES``; ScanNet's detection label space, no wall, no floor), with
+the names and order of :mod:`lidar3d.datasets.scannet_classes`.
 
 Sample: ``points [N, 6]`` float32 (x, y, z metres, r, g, b in [0, 1] times ``color_scale``),
 ``pts_semantic_mask [N]`` int64, ``pts_instance_mask [N]`` int64 (-1 = none), ``gt_boxes [M, 7]``
@@ -27,17 +28,19 @@ from .room_furniture import FURNITURE, chair
 from .seeding import scene_rng, split_code
 from .surface_sampling import box_faces, points_in_aabbs, sample_faces
 
-CLASSES = ("wall", "floor", "cabinet", "bed", "chair", "sofa", "table", "door", "window", "bookshelf",
-           "picture", "counter", "desk", "curtain", "refrigerator", "shower curtain", "toilet", "sink",
-           "bathtub", "otherfurniture")
-DET_CLASSES = CLASSES[2:]
+SEG_CLASSES = ("wall", "floor", "cabinet", "bed", "chair", "sofa", "table", "door", "window", "bookshelf",
+               "picture", "counter", "desk", "curtain", "refrigerator", "showercurtain", "toilet", "sink",
+               "bathtub", "otherfurniture")
+# ScanNet's 18 detection classes (seg classes 2..19), named as the ScanNet loader names them: the last
+# one (NYU40 id 39) is called 'garbagebin' in that convention.
+DET_CLASSES = SEG_CLASSES[2:-1] + ("garbagebin",)
 _COLOR = {  # base RGB per class, in [0, 1]
     "wall": (0.82, 0.80, 0.74), "floor": (0.55, 0.42, 0.30), "cabinet": (0.58, 0.44, 0.30),
     "bed": (0.78, 0.74, 0.86), "chair": (0.30, 0.30, 0.36), "sofa": (0.38, 0.48, 0.60),
     "table": (0.64, 0.50, 0.36), "door": (0.68, 0.54, 0.40), "window": (0.70, 0.84, 0.94),
     "bookshelf": (0.48, 0.34, 0.24), "picture": (0.50, 0.40, 0.50), "counter": (0.74, 0.74, 0.72),
     "desk": (0.60, 0.50, 0.40), "curtain": (0.80, 0.70, 0.50), "refrigerator": (0.92, 0.92, 0.92),
-    "shower curtain": (0.88, 0.90, 0.98), "toilet": (0.95, 0.95, 0.95), "sink": (0.90, 0.90, 0.92),
+    "showercurtain": (0.88, 0.90, 0.98), "toilet": (0.95, 0.95, 0.95), "sink": (0.90, 0.90, 0.92),
     "bathtub": (0.94, 0.94, 0.95), "otherfurniture": (0.50, 0.50, 0.45),
 }
 # room type -> size ranges (x, y), wall furniture (name, min, max), free furniture, doors, windows, pictures
@@ -225,7 +228,7 @@ def build_room(rng: np.random.Generator, room_type: Optional[str] = None) -> _Ro
                 into = -_WALLS[_wall_of(room, a)][0]
                 off = (a[:2] - into * (a[4] if long_x else a[3]) / 2)
                 sx, sy = (a[3], 0.03) if long_x else (0.03, a[4])
-                room.add(np.array([[off[0], off[1], 1.25, sx, sy, 1.5]]), "shower curtain", footprint=False)
+                room.add(np.array([[off[0], off[1], 1.25, sx, sy, 1.5]]), "showercurtain", footprint=False)
             if name in ("desk", "counter", "cabinet", "nightstand"):
                 _clutter_on(room, parts)
     for name, lo, hi in spec["free"]:
@@ -297,11 +300,11 @@ def sample_room_points(rng: np.random.Generator, room: _Room, num_points: int, n
         s_u.append(np.r_[direction * length, 0.0])
         s_v.append(np.array([0, 0, H]))
     s_origin, s_u, s_v = np.array(s_origin), np.array(s_u), np.array(s_v)
-    s_cls = np.array([CLASSES.index("floor")] + [CLASSES.index("wall")] * 4)
+    s_cls = np.array([SEG_CLASSES.index("floor")] + [SEG_CLASSES.index("wall")] * 4)
 
     parts = np.concatenate(room.parts) if room.parts else np.zeros((0, 6))
     part_inst = np.repeat(np.arange(len(room.parts)), [len(p) for p in room.parts]) + 5
-    part_cls = np.repeat([CLASSES.index(c) for c in room.classes], [len(p) for p in room.parts])
+    part_cls = np.repeat([SEG_CLASSES.index(c) for c in room.classes], [len(p) for p in room.parts])
     clutter = np.array(room.clutter).reshape(-1, 6)
     all_boxes = np.concatenate([parts, clutter])
     o, u, v, owner = box_faces(all_boxes)
@@ -342,9 +345,9 @@ def sample_room_points(rng: np.random.Generator, room: _Room, num_points: int, n
     # Colours: class base, per-instance tint, per-point noise, darker towards the floor.
     n_inst = 5 + len(room.parts)
     tint = rng.normal(0.0, 0.07, (n_inst + 1, 3))
-    base = np.array([_COLOR[c] for c in CLASSES] + [(0.5, 0.5, 0.5)])
-    rgb = base[np.where(sem >= 0, sem, len(CLASSES))]
-    pic = sem == CLASSES.index("picture")
+    base = np.array([_COLOR[c] for c in SEG_CLASSES] + [(0.5, 0.5, 0.5)])
+    rgb = base[np.where(sem >= 0, sem, len(SEG_CLASSES))]
+    pic = sem == SEG_CLASSES.index("picture")
     rgb[pic] = rng.random((pic.sum(), 3))  # pictures are colourful
     clutter_col = rng.random((max(len(clutter), 1), 3))
     rgb[sem < 0] = clutter_col[rng.integers(0, len(clutter_col), (sem < 0).sum())]
@@ -364,7 +367,8 @@ class SimRooms(BaseDataset):
             min_box_points: boxes of instances with fewer sampled points are dropped.
     """
 
-    CLASSES = CLASSES
+    CLASSES = DET_CLASSES          # label space of gt_labels, as in the ScanNet loader
+    SEG_CLASSES = SEG_CLASSES      # label space of pts_semantic_mask
     DET_CLASSES = DET_CLASSES
 
     def __init__(self, split: str = "train", num_samples: int = 200, seed: int = 0, num_points: int = 40000,
@@ -383,7 +387,7 @@ class SimRooms(BaseDataset):
 
     @property
     def metainfo(self) -> Dict[str, Any]:
-        return dict(super().metainfo, det_classes=DET_CLASSES)
+        return dict(super().metainfo, seg_classes=SEG_CLASSES, det_classes=DET_CLASSES)
 
     def __len__(self) -> int:
         return self.num_samples
@@ -401,12 +405,12 @@ class SimRooms(BaseDataset):
             if counts[5 + i] >= self.min_box_points:
                 a = _aabb(parts)
                 boxes.append(np.r_[a, 0.0])
-                labels.append(DET_CLASSES.index(cls))
+                labels.append(SEG_CLASSES.index(cls) - 2)  # detection index = seg index - 2
                 box_inst.append(5 + i)
         points = np.concatenate([xyz, rgb * self.color_scale], axis=1).astype(np.float32)
         meta = dict(dataset="SimRooms", split=self.split, scene_id=f"sim_{self.split}_{index:05d}", frame_id=index,
                     room_type=room.room_type, room_size=np.r_[room.size, room.height].astype(np.float32),
-                    box_instance_ids=np.array(box_inst, dtype=np.int64), classes=CLASSES, det_classes=DET_CLASSES)
+                    box_instance_ids=np.array(box_inst, dtype=np.int64), seg_classes=SEG_CLASSES, det_classes=DET_CLASSES)
         return dict(points=points, pts_semantic_mask=sem.astype(np.int64), pts_instance_mask=inst.astype(np.int64),
                     gt_boxes=np.array(boxes, dtype=np.float32).reshape(-1, 7),
                     gt_labels=np.array(labels, dtype=np.int64), meta=meta)
