@@ -86,3 +86,18 @@ def test_bad_inputs(raw_root):
     (root / "meta_data/bad.txt").write_text("scene0000_00\nroom_12\n")
     with pytest.raises(DataFormatError, match=r"bad\.txt:2: 'room_12' is not a scene id"):
         read_scene_list(root / "meta_data/bad.txt")
+
+
+def test_label_map_tsv(raw_root):
+    root, _, _ = raw_root
+    tsv = root / "scannetv2-labels.combined.tsv"
+    tsv.write_text("id\traw_category\tcategory\tnyu40id\n1\tfloor\tfloor\t2\n2\twall\twall\t1\n3\tchair\tchair\t5\n"
+                   "4\ttable\ttable\t7\n5\tlamp\tlamp\t35\n")
+    a = ScanNetRawDataset(str(root), scenes=["scene0000_00"], label_map_file=str(tsv))[0]
+    assert [DET_CLASSES[i] for i in a["gt_labels"]] == ["chair", "table"]
+    tsv.write_text("id\traw_category\tcategory\tnyu40id\n1\tfloor\tfloor\tx\n")
+    with pytest.raises(DataFormatError, match=r"\.tsv:2: needs integer 'nyu40id'"):
+        ScanNetRawDataset(str(root), scenes=["scene0000_00"], label_map_file=str(tsv))
+    tsv.write_text("id\traw_category\tcategory\tnyu40id\n1\tfloor\tfloor\t2\n")
+    with pytest.raises(DataFormatError, match=r"aggregation\.json: object 1 has raw label 'wall' not in the label map"):
+        ScanNetRawDataset(str(root), scenes=["scene0000_00"], label_map_file=str(tsv))[0]
