@@ -50,7 +50,8 @@ class Sim2DLaser(BaseDataset):
         walking, standing, groups: inclusive (min, max) counts per sequence.
         robot_moving_prob: probability that the robot drives during a sequence.
         no_return_value: range written for no-return beams (default: ``max_range``).
-        cache_size: sequences (and 16x as many scans) kept in memory.
+        cache_size: simulated sequences kept in memory (about 60 kB each; 8x as many scans are kept).
+            With shuffled training every sequence is revisited, so keep it >= the number of sequences.
     """
 
     CLASSES = ("person",)
@@ -61,7 +62,7 @@ class Sim2DLaser(BaseDataset):
                  walking: Tuple[int, int] = (1, 10), standing: Tuple[int, int] = (0, 4),
                  groups: Tuple[int, int] = (0, 2), robot_moving_prob: float = 0.5,
                  layout_kinds: Optional[Sequence[str]] = None, sensor: Optional[Dict[str, Any]] = None,
-                 no_return_value: Optional[float] = None, cache_size: int = 64,
+                 no_return_value: Optional[float] = None, cache_size: int = 256,
                  pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         split_code(split)
@@ -91,7 +92,7 @@ class Sim2DLaser(BaseDataset):
         self.scan_angles = beam_angles(self.sensor["num_beams"], self.sensor["fov_deg"])
         self.samples_per_seq = self.seq_len // self.label_every
         self._scenes = LRUCache(cache_size)
-        self._scans = LRUCache(16 * cache_size)
+        self._scans = LRUCache(8 * cache_size)
 
     def __len__(self) -> int:
         return self.num_samples

@@ -96,7 +96,7 @@ class Sim3DLidar(BaseDataset):
                  min_box_points: int = 1, max_box_range: Optional[float] = None, num_scans: int = 1,
                  scan_stride: int = 1, label_filter: str = "in_fov", min_visible: float = 0.2,
                  image_detector: Optional[Dict[str, Any]] = None, with_ring: bool = False,
-                 sensor: Optional[Dict[str, Any]] = None, cache_size: int = 8, pipeline=None, test_mode: bool = False):
+                 sensor: Optional[Dict[str, Any]] = None, cache_size: int = 64, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         split_code(split)
         self.preset_name = preset
