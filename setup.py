@@ -13,6 +13,7 @@ setup(
         "nuscenes": ["nuscenes-devkit"],   # the official nuScenes detection metric (mAP, NDS)
         "export": ["onnx", "onnxruntime"],  # ONNX export and inference of deployable detectors
         "viz": ["matplotlib"],             # BEV / plot PNGs
+        "tensorboard": ["tensorboard"],    # optional TensorBoard logging (LoggerHook(tensorboard=True))
         "dev": ["pytest", "shapely", "matplotlib", "onnx", "onnxruntime"],
     },
 )

@@ -1,0 +1,53 @@
+#!/usr/bin/env python
+"""`make demo`: train the demo config on its embedded synthetic data, evaluate the result, print the metric.
+
+    python tools/demo.py [CONFIG] [--work-dir DIR] [--cfg-options k=v ...] [--device cpu]
+
+CONFIG defaults to :data:`DEMO_CONFIG`; the demo is exactly ``tools/train.py`` followed by
+``tools/test.py`` on the best (else latest) checkpoint, so switching the demo is a one-line change.
+"""
+import argparse
+import json
+import os
+import sys
+import time
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, REPO)
+
+DEMO_CONFIG = os.path.join(REPO, "configs", "demo", "drow_sim2d_tiny.py")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("config", nargs="?", default=DEMO_CONFIG, help="config to train and test (default: the demo)")
+    p.add_argument("--work-dir", default=os.path.join(REPO, "work_dirs", "demo"))
+    p.add_argument("--cfg-options", nargs="+", default=[], metavar="KEY=VALUE")
+    p.add_argument("--device", help="cuda or cpu (default: cuda when available)")
+    args = p.parse_args(argv)
+
+    from lidar3d.config import Config
+    from lidar3d.engine import Runner
+
+    cfg = Config.fromfile(args.config)
+    cfg.merge_from_dotlist(args.cfg_options)
+    cfg.work_dir = args.work_dir
+    cfg.resume = False
+    start = time.time()
+    print(f"[demo] training {os.path.relpath(args.config, REPO)} -> {args.work_dir}")
+    runner = Runner.from_cfg(cfg, device=args.device)
+    runner.train()
+    best = runner.best.get("file")
+    ckpt = os.path.join(args.work_dir, best) if best else os.path.join(args.work_dir, "latest.pth")
+    print(f"[demo] evaluating {os.path.relpath(ckpt, REPO)}")
+    metrics = Runner.from_cfg(cfg, device=args.device).test(ckpt)
+    shown = {k: v for k, v in metrics.items() if "/" not in k} or metrics
+    print("[demo] metrics: " + json.dumps(shown, indent=None))
+    primary = runner.primary_metric
+    if primary in metrics:
+        print(f"[demo] {primary} = {metrics[primary]:.4f}  ({time.time() - start:.0f} s)")
+    return metrics
+
+
+if __name__ == "__main__":
+    main()
