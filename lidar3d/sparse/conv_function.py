@@ -4,16 +4,26 @@ For every kernel offset ``k`` with pairs ``(in_rows, out_rows)``::
 
     out[out_rows] += features[in_rows] @ weight[k]
 
-Backward reuses the same map: the input gradient is the same loop with ``weight[k].T`` and the
-roles of in/out swapped, the weight gradient is ``features[in_rows].T @ grad[out_rows]``. Only the
-input features and the weight are saved, so memory is linear in the number of voxels, and no
-gathered ``[pairs, C]`` matrix outlives one offset.
+Offsets are processed in groups: each offset's gathered GEMM writes into a slice of one
+contiguous per-pair buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed
+destination-sorted order adds the buffer rows into the output rows. On CPU this reduction is
+about 4x faster than ``index_add_`` (measured in docs/sparse.md); it runs unchanged on CUDA.
+The submanifold centre offset (identity pairs) is one dense matmul.
+
+Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
+and in/out swapped; the weight gradient is ``features[in_rows].T @ grad[out_rows]`` per offset.
+Only the input features and the weight are saved, so memory is linear in the number of voxels,
+and transient buffers are bounded by ``BUFFER_ELEMENTS``.
 """
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 
 from .kernel_map import KernelMap
+
+#: Pair rows x output channels held at once in the per-pair buffer (64 MiB of float32).
+BUFFER_ELEMENTS = 1 << 24
 
 
 def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False) -> torch.Tensor:
@@ -22,20 +32,22 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     ``transposed=True`` runs the map backwards (outputs at the map's input sites): the transposed
     conv used by ``SparseInverseConv3d`` and by the input gradient.
     """
-    n_out = kmap.n_in if transposed else kmap.n_out
     c_out = weight.shape[2]
-    if kmap.identity_offset is not None:
-        out = features.mm(weight[kmap.identity_offset])
-    else:
-        out = features.new_zeros((n_out, c_out))
-    for k in range(kmap.kernel_volume):
-        a, b = kmap.ptr[k], kmap.ptr[k + 1]
-        if a == b:
-            continue
-        src, dst = kmap.in_idx[a:b], kmap.out_idx[a:b]
-        if transposed:
-            src, dst = dst, src
-        out.index_add_(0, dst, features.index_select(0, src).mm(weight[k]))
+    n_dst = kmap.n_in if transposed else kmap.n_out
+    src_all = kmap.out_idx if transposed else kmap.in_idx
+    out = features.mm(weight[kmap.identity_offset]) if kmap.identity_offset is not None else None
+    budget = max(1 << 12, BUFFER_ELEMENTS // max(1, c_out))
+    for k0, k1, order, offsets in kmap.reduce_groups(transposed, budget):
+        base = kmap.ptr[k0]
+        buf = features.new_empty((kmap.ptr[k1] - base, c_out))
+        for k in range(k0, k1):
+            a, b = kmap.ptr[k], kmap.ptr[k + 1]
+            if a < b:
+                torch.mm(features.index_select(0, src_all[a:b]), weight[k], out=buf[a - base:b - base])
+        part = F.embedding_bag(order, buf, offsets, mode="sum")
+        out = part if out is None else out.add_(part)
+    if out is None:
+        out = features.new_zeros((n_dst, c_out))
     return out
 
 
@@ -80,10 +92,14 @@ class SparseConvFunction(torch.autograd.Function):
 
 
 def sparse_conv(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False) -> torch.Tensor:
-    """Differentiable sparse conv of ``features`` through ``kmap`` (see :func:`apply_kernel_map`)."""
+    """Differentiable sparse conv of ``features`` through ``kmap`` (see :func:`apply_kernel_map`).
+
+    Runs in the dtype of ``features`` (autocast is switched off inside; the weight is cast).
+    """
     if features.shape[1] != weight.shape[1]:
         raise ValueError(f"features have {features.shape[1]} channels but the weight expects {weight.shape[1]}")
     if features.shape[0] != (kmap.n_out if transposed else kmap.n_in):
         raise ValueError(f"features have {features.shape[0]} rows but the kernel map expects "
                          f"{kmap.n_out if transposed else kmap.n_in}")
-    return SparseConvFunction.apply(features, weight, kmap, transposed)
+    with torch.autocast(features.device.type, enabled=False):
+        return SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap, transposed)

@@ -40,6 +40,7 @@ class KernelMap:
         self.kernel_volume = int(kernel_volume)
         self.identity_offset = identity_offset
         self.table = table
+        self._groups = {}
 
     def __repr__(self) -> str:
         return (f"KernelMap(n_in={self.n_in}, n_out={self.n_out}, K={self.kernel_volume}, "
@@ -49,6 +50,48 @@ class KernelMap:
         """``(in_rows, out_rows)`` of offset ``k`` (identity offset: empty; handle separately)."""
         a, b = self.ptr[k], self.ptr[k + 1]
         return self.in_idx[a:b], self.out_idx[a:b]
+
+    def reduce_groups(self, transposed: bool, budget_pairs: int):
+        """Offset groups ``[(k0, k1, order, offsets)]`` of at most ~``budget_pairs`` pairs each.
+
+        ``order`` lists the group's pair positions sorted by destination row (output row, or input
+        row when ``transposed``) and ``offsets [n_dst]`` where each row's run starts, so that
+        ``F.embedding_bag(order, buf, offsets, mode='sum')`` adds per-pair rows ``buf`` into their
+        destination rows. Built once per (direction, budget) by a counting sort and cached.
+        """
+        key = (transposed, budget_pairs)
+        if key not in self._groups:
+            groups = []
+            K = self.kernel_volume
+            k0 = 0
+            while k0 < K:
+                k1 = k0 + 1
+                while k1 < K and self.ptr[k1 + 1] - self.ptr[k0] <= budget_pairs:
+                    k1 += 1
+                if self.ptr[k1] > self.ptr[k0]:
+                    groups.append((k0, k1) + self._counting_sort(k0, k1, transposed))
+                k0 = k1
+            self._groups[key] = groups
+        return self._groups[key]
+
+    def _counting_sort(self, k0: int, k1: int, transposed: bool):
+        # Within one offset a destination row occurs at most once, so a pair's rank among the pairs
+        # of its destination is the number of earlier offsets that also reach that destination.
+        device = self.in_idx.device
+        n_dst = self.n_in if transposed else self.n_out
+        a, b = self.ptr[k0], self.ptr[k1]
+        dst = (self.in_idx if transposed else self.out_idx)[a:b]
+        counts = torch.tensor([self.ptr[k + 1] - self.ptr[k] for k in range(k0, k1)], device=device)
+        k_local = torch.repeat_interleave(torch.arange(k1 - k0, device=device), counts)
+        hits = torch.zeros((k1 - k0) * n_dst, dtype=torch.int32, device=device)
+        flat = k_local * n_dst + dst
+        hits[flat] = 1
+        rank = (torch.cumsum(hits.view(k1 - k0, n_dst), 0, dtype=torch.int32) - 1).view(-1)[flat]
+        per_row = torch.bincount(dst, minlength=n_dst)
+        offsets = torch.cumsum(per_row, 0) - per_row
+        order = torch.empty_like(dst)
+        order[offsets[dst] + rank.long()] = torch.arange(b - a, device=device)
+        return order, offsets
 
     def num_pairs(self) -> int:
         return int(self.in_idx.numel()) + (self.n_in if self.identity_offset is not None else 0)
