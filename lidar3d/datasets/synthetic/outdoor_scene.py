@@ -186,9 +186,14 @@ def make_outdoor_world(rng: np.random.Generator, kind: str, num_steps: int, dt: 
         # A road along the far side with a few cars; cyclists cross the plaza.
         road_y = hy + 4.0
         n_cars = min(n_cars, 4)
-        car_xy0 = np.c_[rng.uniform(-30, 30, n_cars), road_y + rng.choice([-1.6, 1.6], n_cars)]
-        car_yaw = np.where(car_xy0[:, 1] > road_y, np.pi, 0.0)
-        car_speed = np.where(rng.random(n_cars) < 0.5, 0.0, rng.uniform(3, 9, n_cars))
+        lane = rng.choice([-1.6, 1.6], n_cars)
+        gaps = rng.uniform(8.0, 25.0, n_cars)
+        x0 = -30 + np.where(lane < 0, np.cumsum(np.where(lane < 0, gaps, 0)), np.cumsum(np.where(lane > 0, gaps, 0)))
+        car_xy0 = np.c_[x0, road_y + lane]
+        car_yaw = np.where(lane > 0, np.pi, 0.0)
+        # one speed per lane (0 = a queue of parked cars), so cars never drive through each other
+        lane_speed = np.where(rng.random(2) < 0.5, 0.0, rng.uniform(3, 9, 2))
+        car_speed = np.where(lane < 0, lane_speed[0], lane_speed[1])
         road_wrap = 80.0
         cyc_xy0 = np.c_[np.full(n_cyc, -hx + 1), rng.uniform(-hy + 1, hy - 1, n_cyc)]
         cyc_yaw = np.zeros(n_cyc)
@@ -196,7 +201,11 @@ def make_outdoor_world(rng: np.random.Generator, kind: str, num_steps: int, dt: 
         cyc_speed = rng.uniform(2.5, 5.5, n_cyc)
         cyc_xy0[:, 0] += rng.uniform(0, 1, n_cyc) * cyc_span  # start somewhere along the path
     elif kind == "street":
-        road_half = rng.uniform(3.5, 6.0)
+        # Cross-section from the centre line: a 3.5 m lane each way, a bike lane (1.5 m), a parking strip
+        # (2.2 m), then the sidewalk.
+        lane_half = 1.75
+        bike = 1.5
+        road_half = 2 * lane_half + bike + 2.2
         walk = rng.uniform(2.5, 5.0)
         length = 120.0
         facades = _buildings_around(rng, length / 2, road_half + walk)
@@ -206,12 +215,11 @@ def make_outdoor_world(rng: np.random.Generator, kind: str, num_steps: int, dt: 
             for x in xs:
                 (st.tree if rng.random() < 0.6 else st.pole)(x, side * (road_half + 0.5), rng)
         boxes, box_sem, cyl, cyl_sem, sph, sph_sem, keep = st.arrays()
-        dt_ = dt
         tracks = []
-        ego_y = -road_half / 2
+        ego_y = -lane_half
         ego = np.zeros((num_steps, 3))
         v_ego = 0.0 if rng.random() >= ego_moving_prob else rng.uniform(2, 10)
-        ego[:, 0] = -10 + v_ego * dt_ * np.arange(num_steps)
+        ego[:, 0] = -10 + v_ego * dt * np.arange(num_steps)
         ego[:, 1] = ego_y
         for side in (-1, 1):
             lo, hi = sorted([side * (road_half + 0.8), side * (road_half + walk)])
@@ -224,15 +232,24 @@ def make_outdoor_world(rng: np.random.Generator, kind: str, num_steps: int, dt: 
         crowd = _concat_tracks(tracks)
         n_park = n_cars // 2
         n_move = n_cars - n_park
-        park = np.c_[rng.uniform(-50, 50, n_park), rng.choice([-1, 1], n_park) * (road_half - 1.1)]
-        lanes = rng.choice([-1, 1], n_move) * road_half / 2
-        move = np.c_[rng.uniform(-60, 60, n_move), lanes]
+        # Parked cars along both curbs, at least a car length apart.
+        side = rng.choice([-1, 1], n_park)
+        gaps = rng.uniform(5.5, 15.0, n_park)
+        x_right = -50 + np.cumsum(np.where(side < 0, gaps, 0.0))
+        x_left = -50 + np.cumsum(np.where(side > 0, gaps, 0.0))
+        park = np.c_[np.where(side < 0, x_right, x_left), side * (road_half - 1.1)]  # middle of the strip
+        # Moving cars: oncoming lane at any speed; in the ego's lane they keep the ego's speed, spaced
+        # ahead of and behind it, so nothing drives through the ego car.
+        lanes = rng.choice([-1, 1], n_move) * lane_half
+        own = lanes < 0
+        spacing = np.cumsum(rng.uniform(8.0, 20.0, n_move)) * rng.choice([-1, 1])
+        oncoming = -60 + np.cumsum(np.where(own, 0.0, rng.uniform(8.0, 25.0, n_move)))
+        move = np.c_[np.where(own, -10 + spacing, oncoming), lanes]
         car_xy0 = np.concatenate([park, move])
-        car_yaw = np.r_[np.where(rng.random(n_park) < 0.5, 0.0, np.pi), np.where(lanes < 0, 0.0, np.pi)]
-        car_speed = np.r_[np.zeros(n_park), rng.uniform(3, 12, n_move)]
-        # Parked cars must not overlap each other or the ego's lane start: keep a spacing along x.
+        car_yaw = np.r_[np.where(rng.random(n_park) < 0.5, 0.0, np.pi), np.where(own, 0.0, np.pi)]
+        car_speed = np.r_[np.zeros(n_park), np.where(own, v_ego, rng.uniform(3, 12))]  # one speed per lane
         road_wrap = length
-        cyc_y = rng.choice([-1, 1], n_cyc) * (road_half - 0.6)
+        cyc_y = rng.choice([-1, 1], n_cyc) * (2 * lane_half + bike / 2)
         cyc_xy0 = np.c_[rng.uniform(-40, 0, n_cyc), cyc_y]
         cyc_yaw = np.where(cyc_y < 0, 0.0, np.pi)
         cyc_xy0[cyc_y > 0, 0] = rng.uniform(0, 40, int((cyc_y > 0).sum()))
