@@ -136,14 +136,16 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     K = kx * ky * kz
     if n == 0:
         return torch.empty((K, 0), dtype=torch.long, device=device)
-    sorted_keys, order = torch.sort(coord_keys(coords))
-    # a sentinel past the end lets a walk step onto position n without a bounds check
+    keys = coord_keys(coords)
+    sorted_keys, order = torch.sort(keys)
+    # sentinels past the end let a walk step onto position n without a bounds check
     padded = torch.cat([sorted_keys, sorted_keys.new_full((1,), torch.iinfo(torch.int64).max)])
+    rows = torch.arange(n, device=device)
+    inverse = torch.empty_like(order)
+    inverse[order] = rows                      # sorted position of each caller row
     rx, ry, rz = kx // 2, ky // 2, kz // 2
     dz = dil[2]
-    rows = torch.arange(n, device=device)
     table = torch.full((K, n + 1), -1, dtype=torch.long, device=device)  # column n: scatter dump
-    minus = rows.new_full((n,), -1)
     centre_column = rx * ky + ry
     for ix in range(kx):
         for iy in range(ky):
@@ -152,17 +154,17 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
                 continue  # filled by symmetry below
             if column == centre_column:
                 # own z-run: walk up from the site itself, z offsets 1 .. rz * dz
-                first = sorted_keys
-                pos = rows + 1
+                first = keys
+                pos = inverse + 1
                 steps, base_j = range(1, rz * dz + 1), rz
             else:
-                first = sorted_keys + offset_key((ix - rx) * dil[0], (iy - ry) * dil[1], -rz * dz)
+                first = keys + offset_key((ix - rx) * dil[0], (iy - ry) * dil[1], -rz * dz)
                 pos = torch.searchsorted(sorted_keys, first)
                 steps, base_j = range(0, dz * (kz - 1) + 1), 0
             for m in steps:
                 hit = padded[pos] == first + m
                 if m % dz == 0:
-                    table[column * kz + base_j + m // dz, :n] = torch.where(hit, pos, minus)
+                    table[column * kz + base_j + m // dz, :n] = torch.where(hit, order[pos.clamp_max(n - 1)], -1)
                 pos = pos + hit
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]
     half = K // 2
@@ -170,12 +172,7 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     target = torch.where(upper >= 0, upper, n) + (torch.arange(half - 1, -1, -1, device=device) * (n + 1))[:, None]
     table[:half].view(-1).scatter_(0, target.reshape(-1), rows.expand(half, n).reshape(-1))
     table[half, :n] = rows
-    table = table[:, :n]
-    # sorted positions -> caller's rows
-    mapped = torch.where(table >= 0, order[table.clamp_min(0)], table)
-    inverse = torch.empty_like(order)
-    inverse[order] = rows
-    return mapped.index_select(1, inverse)
+    return table[:, :n]
 
 
 def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
