@@ -25,7 +25,7 @@ def _cfg(work_dir, num_workers, kill_at=None):
     return toy_config(
         work_dir,
         model=dict(type="ToyMLP", hidden=16, dropout=0.2),
-        train_dataloader=dict(batch_size=8, num_workers=num_workers, shuffle=True,
+        train_dataloader=dict(batch_size=8, num_workers=num_workers, persistent_workers=num_workers > 0, shuffle=True,
                               dataset=dict(type="ToyRegression", num=64, pipeline=[dict(type="ToyJitter")])),
         optimizer=dict(type="Adam", lr=1e-2),
         scheduler=dict(type="OneCycleLR"),
@@ -41,7 +41,8 @@ def test_sigkill_mid_epoch_then_resume_matches_uninterrupted(tmp_path):
     assert full.returncode == 0, full.stderr
 
     # 8 batches per epoch; killed after iteration 14 (epoch 2, batch 6); latest.pth is from iteration 12.
-    # The interrupted run loads with 2 worker processes: augmentation must not depend on who loads.
+    # The interrupted run loads with 2 persistent worker processes: augmentation must not depend on
+    # who loads a sample, and the epoch must reach the workers.
     killed = _train(_cfg(tmp_path / "run", num_workers=2, kill_at=14), tmp_path / "killed.py")
     assert killed.returncode == -signal.SIGKILL, killed.stderr
     latest = load_checkpoint(os.path.join(tmp_path, "run", "latest.pth"))

@@ -217,7 +217,11 @@ class Runner:
         sampler = TrainSampler(len(dataset), shuffle=cfg.get("shuffle", True), seed=self.seed,
                                rank=self.rank, world_size=self.world_size)
         num_workers = int(cfg.get("num_workers", 0))
-        extra = {"prefetch_factor": cfg["prefetch_factor"]} if num_workers and "prefetch_factor" in cfg else {}
+        extra = {}
+        if num_workers:
+            extra["persistent_workers"] = bool(cfg.get("persistent_workers", False))
+            if "prefetch_factor" in cfg:
+                extra["prefetch_factor"] = int(cfg["prefetch_factor"])
         return DataLoader(dataset, batch_size=int(cfg.get("batch_size", 1)), sampler=sampler,
                           num_workers=num_workers, collate_fn=collate, drop_last=bool(cfg.get("drop_last", False)),
                           pin_memory=bool(cfg.get("pin_memory", False)) and self.device.type == "cuda",

@@ -4,14 +4,16 @@
 of the world size (like ``DistributedSampler``) and gives rank ``r`` the indices ``r::world_size``,
 so one process with batch ``B * world_size`` sees the same global batches as ``world_size``
 processes with batch ``B``. ``skip(n)`` drops the first ``n`` indices of the epoch: resuming after
-``k`` batches skips ``k * batch_size`` of them.
+``k`` batches skips ``k * batch_size`` of them. It yields ``(epoch, index)`` pairs, which
+:class:`~lidar3d.engine.seeded_dataset.SeededDataset` unpacks, so the epoch reaches the dataset even
+in persistent worker processes.
 
 ``EvalSampler`` gives each rank one contiguous chunk, unpadded, so gathering results in rank order
 restores the dataset order and no sample is counted twice.
 """
 from __future__ import annotations
 
-from typing import Iterator
+from typing import Iterator, Tuple
 
 import torch
 from torch.utils.data import Sampler
@@ -46,10 +48,10 @@ class TrainSampler(Sampler):
             order = torch.cat([order, order[: total - self.length]])
         return order[self.rank::self.world_size]
 
-    def __iter__(self) -> Iterator[int]:
+    def __iter__(self) -> Iterator[Tuple[int, int]]:
         order = self._order()[self._skip:]
         self._skip = 0
-        return iter(order.tolist())
+        return iter([(self.epoch, i) for i in order.tolist()])
 
     def __len__(self) -> int:
         return self.per_rank - self._skip

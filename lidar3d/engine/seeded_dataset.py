@@ -33,8 +33,10 @@ class SeededDataset(Dataset):
             raise AttributeError(name)
         return getattr(self.dataset, name)
 
-    def __getitem__(self, index: int):
-        s = sample_seed(self.seed, self.epoch, int(index))
+    def __getitem__(self, key):
+        """``key`` is an index or an ``(epoch, index)`` pair (from :class:`TrainSampler`)."""
+        epoch, index = key if isinstance(key, tuple) else (self.epoch, key)
+        s = sample_seed(self.seed, int(epoch), int(index))
         py, npy, th = random.getstate(), np.random.get_state(), torch.get_rng_state()
         try:
             random.seed(s)
