@@ -18,6 +18,12 @@ sys.path.insert(0, REPO)
 DEMO_CONFIG = os.path.join(REPO, "configs", "demo", "drow_sim2d_tiny.py")
 
 
+def _short(path):
+    """``path`` relative to the repository when inside it, else absolute."""
+    path = os.path.abspath(path)
+    return os.path.relpath(path, REPO) if path.startswith(REPO + os.sep) else path
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("config", nargs="?", default=DEMO_CONFIG, help="config to train and test (default: the demo)")
@@ -34,12 +40,12 @@ def main(argv=None):
     cfg.work_dir = args.work_dir
     cfg.resume = False
     start = time.time()
-    print(f"[demo] training {os.path.relpath(args.config, REPO)} -> {args.work_dir}")
+    print(f"[demo] training {_short(args.config)} -> {_short(args.work_dir)}")
     runner = Runner.from_cfg(cfg, device=args.device)
     runner.train()
     best = runner.best.get("file")
     ckpt = os.path.join(args.work_dir, best) if best else os.path.join(args.work_dir, "latest.pth")
-    print(f"[demo] evaluating {os.path.relpath(ckpt, REPO)}")
+    print(f"[demo] evaluating {_short(ckpt)}")
     metrics = Runner.from_cfg(cfg, device=args.device).test(ckpt)
     shown = {k: v for k, v in metrics.items() if "/" not in k} or metrics
     print("[demo] metrics: " + json.dumps(shown, indent=None))
