@@ -11,7 +11,10 @@ model = dict(
     auto_regressive=True,
     num_frames=10,           # the last 10 scans per sample, as in the thesis
     cutout=dict(width=1.0, depth=1.0, num_points=56, mode='area', max_range=29.96),
-    stride=1,
+    stride=1,                # spatial subsampling: every n-th beam is a cutout centre (thesis table 6.3)
+    channels=((64, 64, 128), (128, 128, 256), (256, 256, 512), (256, 128)),
+    fuse_after=2,            # temporal fusion after block 2
+    box_head=False,          # True: also regress BEV boxes (thesis eq. 6.1) from 'gt_boxes_bev'
     dropout=0.5,
     pos_radius=0.4,
     reg_loss='l1',

@@ -36,9 +36,14 @@ class ConvBNAct1d(nn.Module):
         mid = mid.view(n, length, -1)
         if length == 1:
             return mid
-        left = (x[:, :-1].reshape(-1, cin) @ weight[0]).view(n, length - 1, -1)   # input l-1 -> output l
-        right = (x[:, 1:].reshape(-1, cin) @ weight[2]).view(n, length - 1, -1)   # input l+1 -> output l
-        return mid + F.pad(left, (0, 0, 1, 0)) + F.pad(right, (0, 0, 0, 1))
+        # Taps 0 and 2 over all positions (one extra row per cutout, but no copy of a strided slice).
+        left = (flat @ weight[0]).view(n, length, -1)[:, :-1]    # input l-1 -> output l
+        right = (flat @ weight[2]).view(n, length, -1)[:, 1:]    # input l+1 -> output l
+        if torch.onnx.is_in_onnx_export():  # out-of-place form for the exporter
+            return mid + F.pad(left, (0, 0, 1, 0)) + F.pad(right, (0, 0, 0, 1))
+        mid[:, 1:] += left  # in place: half the memory traffic of padding (addmm's backward needs no output)
+        mid[:, :-1] += right
+        return mid
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.shape[-1] != self.in_channels:
@@ -51,6 +56,8 @@ class ConvBNAct1d(nn.Module):
             scale = self.bn.weight / torch.sqrt(self.bn.running_var + self.bn.eps)
             bias = self.bn.bias - self.bn.running_mean * scale
             y = self._conv(x, self.weight * scale, bias)
+            if not torch.is_grad_enabled() and not torch.onnx.is_in_onnx_export():
+                return F.leaky_relu_(y, self.negative_slope)
         return F.leaky_relu(y, self.negative_slope)
 
     def flops_per_position(self) -> int:
