@@ -27,8 +27,10 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VPY) tools/demo.py
 
+# pytest exits 5 when it collected no test: a broken suite, not a pass (make then fails too).
 test: $(STAMP)
-	$(VPY) -m pytest -q tests
+	@$(VPY) -m pytest -q tests; rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; fi; exit $$rc
 
 test-all: $(STAMP)
 	$(VPY) -m pytest -q tests --runslow
