@@ -132,3 +132,24 @@ def test_load_from_and_test_on_checkpoint(tmp_path):
     for k, v in runner.model.state_dict().items():
         assert torch.equal(v, saved[k])
     assert runner.epoch == 0 and runner.iter == 0  # weights only, not the training state
+
+
+def test_max_keep_ckpts_and_several_metrics(tmp_path):
+    from _engine_toys import ToyMSE
+
+    class Count(ToyMSE):
+        primary = "count"
+
+        def compute(self, results):
+            return dict(num_samples=float(len(results)))
+
+    cfg = toy_config(tmp_path, val_evaluator=[dict(type="ToyMSE"), Count()],
+                     default_hooks=dict(logger=dict(progress_bar=False),
+                                        checkpoint=dict(type="CheckpointHook", interval=1, max_keep_ckpts=2)))
+    runner = Runner.from_cfg(cfg, device="cpu")
+    runner.train()
+    files = sorted(f for f in os.listdir(tmp_path) if f.endswith(".pth"))
+    assert files == ["best_neg_mse.pth", "epoch_3.pth", "epoch_4.pth", "latest.pth"]
+    assert load_checkpoint(os.path.join(tmp_path, "latest.pth"))["meta"]["epoch"] == 4
+    assert set(runner.last_metrics) == {"mse", "neg_mse", "count", "num_samples"}
+    assert runner.last_metrics["num_samples"] == 32

@@ -10,6 +10,7 @@ amp = False            # mixed precision (float16 autocast + GradScaler); used o
 grad_clip = None       # e.g. dict(max_norm=35.0)
 nan_policy = 'raise'   # 'raise': stop at a non-finite loss; 'skip': skip that step
 find_unused_parameters = False  # DistributedDataParallel option for models with conditional branches
+sync_bn = False        # under torchrun on CUDA: convert BatchNorm layers to SyncBatchNorm
 work_dir = None        # default: work_dirs/<config name>
 load_from = None       # weights-only initialisation
 resume = False         # True: continue from work_dir/latest.pth

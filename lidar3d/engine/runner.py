@@ -8,7 +8,7 @@
 Top-level config keys read here (see ``docs/config.md``): ``model, train_dataloader,
 val_dataloader, test_dataloader, val_evaluator, test_evaluator, optimizer, scheduler, train_cfg,
 grad_clip, amp, nan_policy, default_hooks, custom_hooks, seed, deterministic, work_dir, load_from,
-resume, custom_imports, find_unused_parameters``. Any other top-level key is a plain config
+resume, custom_imports, find_unused_parameters, sync_bn``. Any other top-level key is a plain config
 variable (``class_names``, ``train_pipeline``, ...) and is ignored by the runner.
 
 Under ``torchrun`` the model is wrapped in DistributedDataParallel, each rank reads its share of
@@ -93,7 +93,8 @@ class Runner:
                  grad_clip: Optional[dict] = None, amp: bool = False, nan_policy: str = "raise",
                  default_hooks: Optional[dict] = None, custom_hooks: Optional[List[dict]] = None,
                  seed: Optional[int] = 0, deterministic: bool = False, load_from: Optional[str] = None,
-                 resume: Any = False, find_unused_parameters: bool = False, device: Optional[str] = None):
+                 resume: Any = False, find_unused_parameters: bool = False, sync_bn: bool = False,
+                 device: Optional[str] = None):
         self.cfg = cfg if cfg is not None else {}
         self.device = dist.init_dist_from_env(device or default_device())
         self.rank, self.world_size = dist.get_rank(), dist.get_world_size()
@@ -108,6 +109,7 @@ class Runner:
         if amp and not self.amp:
             self.log("amp=True is only used on CUDA; training in float32 on " + str(self.device))
         self.find_unused_parameters = find_unused_parameters
+        self.sync_bn = bool(sync_bn)
 
         self.model = model.to(self.device) if isinstance(model, nn.Module) else build(model, MODELS).to(self.device)
         for name in ("loss", "predict"):
@@ -163,7 +165,7 @@ class Runner:
             default_hooks=_maybe_dict(cfg.get("default_hooks")), custom_hooks=_maybe_dict(cfg.get("custom_hooks")),
             seed=cfg.get("seed", 0), deterministic=cfg.get("deterministic", False),
             load_from=cfg.get("load_from"), resume=cfg.get("resume", False),
-            find_unused_parameters=cfg.get("find_unused_parameters", False),
+            find_unused_parameters=cfg.get("find_unused_parameters", False), sync_bn=cfg.get("sync_bn", False),
             device=device or cfg.get("device"))
         return runner
 
@@ -233,8 +235,11 @@ class Runner:
         cfg = self._check_loader_cfg(loader_cfg, where)
         dataset = self._build_dataset(cfg, where, test_mode=True)
         sampler = EvalSampler(len(dataset), rank=self.rank, world_size=self.world_size)
+        # its own generator: validating (or not) never shifts the training run's torch RNG stream
+        gen = torch.Generator()
+        gen.manual_seed(self.seed)
         return DataLoader(dataset, batch_size=int(cfg.get("batch_size", 1)), sampler=sampler,
-                          num_workers=int(cfg.get("num_workers", 0)), collate_fn=collate,
+                          num_workers=int(cfg.get("num_workers", 0)), collate_fn=collate, generator=gen,
                           pin_memory=bool(cfg.get("pin_memory", False)) and self.device.type == "cuda")
 
     @staticmethod
@@ -367,6 +372,10 @@ class Runner:
         if path:
             self.resume(path)
         if dist.is_dist():
+            if self.sync_bn:
+                if self.device.type != "cuda":
+                    raise ConfigError("sync_bn=True needs CUDA (torch's SyncBatchNorm has no CPU kernel)")
+                self.model = nn.SyncBatchNorm.convert_sync_batchnorm(self.model)
             ids = [self.device.index] if self.device.type == "cuda" else None
             self.ddp_model = nn.parallel.DistributedDataParallel(
                 _LossForward(self.model), device_ids=ids, find_unused_parameters=self.find_unused_parameters)
