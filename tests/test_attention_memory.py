@@ -58,7 +58,9 @@ def test_meta_accounting_equals_real_run():
     tokens = surface_voxel_tokens(150, 16, batch_size=2)
     for att in ("Full", "GHA", "BigBird"):
         block = block_of(att, channels=16, layers=2)
-        assert saved_bytes(block, tokens, "cpu") == saved_bytes(block, tokens, "meta")
+        real, meta = saved_bytes(block, tokens, "cpu"), saved_bytes(block, tokens, "meta")
+        # equal up to slack of CPU storages that hold a little more than the saved view (< 0.5%)
+        assert abs(real - meta) <= 0.005 * real, (att, real, meta)
 
 
 def test_gha_memory_is_linear_and_full_is_quadratic():

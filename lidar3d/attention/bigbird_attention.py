@@ -24,6 +24,7 @@ from lidar3d.ops.knn import knn
 from lidar3d.registry import ATTENTION
 
 from .canonical_order import canonical_order
+from .index_ops import transpose_table
 from .neighborhood_kernel import DEFAULT_CHUNK_ELEMENTS, neighborhood_attention
 from .partial_softmax import normalize_partial
 
@@ -31,17 +32,23 @@ from .partial_softmax import normalize_partial
 class BigBirdTopology:
     """``neighbors [N, K+g+r]`` (deduplicated, -1 = none), ``global_ids [G]`` and ``global_rows [G, n_max]``."""
 
-    def __init__(self, pos, batch, neighbors, global_ids, global_rows):
+    def __init__(self, pos, batch, neighbors, global_ids, global_rows, neighbors_t=None, global_rows_t=None):
         self.positions = [pos]
         self.batch = batch
         self.neighbors = neighbors
         self.global_ids = global_ids
         self.global_rows = global_rows
+        n = pos.shape[0]
+        self.neighbors_t = transpose_table(neighbors, n) if neighbors_t is None else neighbors_t
+        if global_rows is not None and global_rows_t is None:
+            global_rows_t = transpose_table(global_rows, n)
+        self.global_rows_t = global_rows_t
 
     def to(self, device) -> "BigBirdTopology":
         move = lambda t: None if t is None else t.to(device)  # noqa: E731
         return BigBirdTopology(move(self.positions[0]), move(self.batch), move(self.neighbors),
-                               move(self.global_ids), move(self.global_rows))
+                               move(self.global_ids), move(self.global_rows), move(self.neighbors_t),
+                               move(self.global_rows_t))
 
 
 def _dedupe_rows(idx: torch.Tensor) -> torch.Tensor:
@@ -113,10 +120,10 @@ class BigBirdAttention(nn.Module):
         scale = 1.0 / math.sqrt(q.shape[-1])
         q2, k2 = pos_embed.apply(q, k, codes[0])
         z = normalize_partial(neighborhood_attention(q2, k2, v, topology.neighbors, scale, dropout_p,
-                                                     self.chunk_elements))
+                                                     self.chunk_elements, topology.neighbors_t))
         if topology.global_ids is not None:
             g = topology.global_ids
             zg = normalize_partial(neighborhood_attention(q2[g], k2, v, topology.global_rows, scale, dropout_p,
-                                                          self.chunk_elements))
+                                                          self.chunk_elements, topology.global_rows_t))
             z = z.index_copy(0, g, zg)
         return z.to(q.dtype)

@@ -26,7 +26,7 @@ from lidar3d.registry import ATTENTION
 
 from .hierarchy import Hierarchy
 from .neighborhood_kernel import DEFAULT_CHUNK_ELEMENTS, neighborhood_attention
-from .partial_softmax import gather_partial, merge_partials, normalize_partial
+from .partial_softmax import interpolate_partial, merge_partials, normalize_partial
 from .point_hierarchy import build_point_hierarchy
 from .voxel_hierarchy import build_voxel_hierarchy
 
@@ -67,10 +67,11 @@ class GlobalHierarchicalAttention(nn.Module):
         for lvl in reversed(range(len(topology))):
             ql, kl, vl = qkv[lvl].unbind(1)
             q2, k2 = pos_embed.apply(ql, kl, codes[lvl])
-            local = neighborhood_attention(q2, k2, vl, topology.levels[lvl].neighbors, scale, dropout_p,
-                                           self.chunk_elements)
+            level = topology.levels[lvl]
+            local = neighborhood_attention(q2, k2, vl, level.neighbors, scale, dropout_p, self.chunk_elements,
+                                           level.neighbors_t)
             if partial is not None:
-                local = merge_partials(local, gather_partial(partial, topology.levels[lvl].up))
+                local = merge_partials(local, interpolate_partial(partial, topology, lvl))
             partial = local
         return normalize_partial(partial).to(q.dtype)
 

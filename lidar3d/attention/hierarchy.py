@@ -11,8 +11,9 @@ A hierarchy is a list of levels. Level ``h`` holds ``N_h`` tokens with
                                 averages (eq. 7.7); None for voxels, where a coarse token averages its
                                 children, i.e. the tokens whose ``up`` points at it (2x2x2 average pool)
 
-It is built once per block forward (by ``VoxelHierarchy``/``PointHierarchy`` builders) and shared by
-all layers of the block; only q, k and v change from layer to layer.
+It is built once per block forward (by ``build_voxel_hierarchy``/``build_point_hierarchy``) and shared
+by all layers of the block; only q, k and v change from layer to layer. The transposed tables that let
+every backward be a gather (``index_ops``) are built here too, once.
 """
 from __future__ import annotations
 
@@ -20,6 +21,8 @@ from dataclasses import dataclass, field
 from typing import List, Optional
 
 import torch
+
+from .index_ops import gather_mean, gather_rows, transpose_table
 
 
 @dataclass
@@ -29,15 +32,19 @@ class Level:
     neighbors: torch.Tensor
     up: Optional[torch.Tensor] = None
     members: Optional[torch.Tensor] = None
-    counts: Optional[torch.Tensor] = field(default=None, repr=False)  # children per coarse token (voxel)
-    up_rows: Optional[torch.Tensor] = field(default=None, repr=False)  # rows with up >= 0
+    # derived tables (filled by Hierarchy): transposes for gather-only backward passes
+    neighbors_t: Optional[torch.Tensor] = field(default=None, repr=False)
+    up_t: Optional[torch.Tensor] = field(default=None, repr=False)          # children of each coarse token
+    coarse_table: Optional[torch.Tensor] = field(default=None, repr=False)  # rows each coarse token averages
+    coarse_table_t: Optional[torch.Tensor] = field(default=None, repr=False)
 
     def __len__(self) -> int:
         return self.pos.shape[0]
 
     def to(self, device) -> "Level":
         return Level(*(None if t is None else t.to(device) for t in
-                       (self.pos, self.batch, self.neighbors, self.up, self.members, self.counts, self.up_rows)))
+                       (self.pos, self.batch, self.neighbors, self.up, self.members, self.neighbors_t,
+                        self.up_t, self.coarse_table, self.coarse_table_t)))
 
 
 class Hierarchy:
@@ -47,46 +54,51 @@ class Hierarchy:
         if not levels:
             raise ValueError("a hierarchy needs at least one level")
         self.levels = levels
+        for h, lvl in enumerate(levels):
+            if lvl.neighbors_t is None:
+                lvl.neighbors_t = transpose_table(lvl.neighbors, len(lvl))
+            if h + 1 < len(levels) and lvl.up is not None and lvl.up_t is None:
+                n_next = len(levels[h + 1])
+                lvl.up_t = transpose_table(lvl.up.unsqueeze(1), n_next)
+                lvl.coarse_table = lvl.members if lvl.members is not None else lvl.up_t
+                lvl.coarse_table_t = transpose_table(lvl.coarse_table, len(lvl))
 
     def __len__(self) -> int:
         return len(self.levels)
 
     def __repr__(self) -> str:
-        sizes = [len(l) for l in self.levels]
+        sizes = [len(lvl) for lvl in self.levels]
         return f"Hierarchy(levels={len(self.levels)}, tokens={sizes}, K={self.levels[0].neighbors.shape[1]})"
 
     @property
     def positions(self) -> List[torch.Tensor]:
-        return [l.pos for l in self.levels]
+        return [lvl.pos for lvl in self.levels]
 
     def to(self, device) -> "Hierarchy":
         """The same hierarchy on ``device`` (e.g. ``'meta'`` to account memory without computing)."""
-        return Hierarchy([l.to(device) for l in self.levels])
+        return Hierarchy([lvl.to(device) for lvl in self.levels])
 
     def truncated(self, num_levels: int) -> "Hierarchy":
         """The first ``num_levels`` levels (``1`` gives exactly local attention)."""
         levels = list(self.levels[:num_levels])
         last = levels[-1]
-        levels[-1] = Level(last.pos, last.batch, last.neighbors)
+        levels[-1] = Level(last.pos, last.batch, last.neighbors, neighbors_t=last.neighbors_t)
         return Hierarchy(levels)
 
     def coarsen(self, x: torch.Tensor, h: int) -> torch.Tensor:
         """Features ``[N_h, ...]`` of level ``h`` averaged onto level ``h + 1`` ``[N_{h+1}, ...]``."""
-        lvl, nxt = self.levels[h], self.levels[h + 1]
-        if lvl.members is not None:
-            valid = lvl.members >= 0
-            w = valid.to(x.dtype) / valid.sum(1, keepdim=True).clamp(min=1).to(x.dtype)   # [N1, K']
-            g = x[lvl.members.clamp(min=0)]                                              # [N1, K', ...]
-            w = w.reshape(w.shape + (1,) * (x.dim() - 1))
-            return (g * w).sum(1)
-        rows = lvl.up_rows
-        out = x.new_zeros((len(nxt),) + tuple(x.shape[1:])).index_add(0, lvl.up[rows], x[rows])
-        cnt = lvl.counts.to(x.dtype).reshape((-1,) + (1,) * (x.dim() - 1))
-        return out / cnt
+        lvl = self.levels[h]
+        return gather_mean(x, lvl.coarse_table, lvl.coarse_table_t)
+
+    def interpolate(self, x: torch.Tensor, h: int) -> torch.Tensor:
+        """Rows of level ``h + 1`` inherited by the tokens of level ``h`` (zeros where ``up = -1``)."""
+        lvl = self.levels[h]
+        return gather_rows(x, lvl.up, lvl.up_t)
 
 
 def mean_by_index(x: torch.Tensor, index: torch.Tensor, size: int) -> torch.Tensor:
-    """Mean of rows of ``x [N, C]`` grouped by ``index [N]`` (values in ``[0, size)``)."""
+    """Mean of rows of ``x [N, C]`` grouped by ``index [N]`` (values in ``[0, size)``); not differentiable
+    cheaply -- used for positions while building a topology."""
     out = x.new_zeros((size,) + tuple(x.shape[1:])).index_add(0, index, x)
     cnt = torch.bincount(index, minlength=size).clamp(min=1).to(x.dtype)
     return out / cnt.reshape((-1,) + (1,) * (x.dim() - 1))

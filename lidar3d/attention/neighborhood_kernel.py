@@ -12,9 +12,10 @@ online softmax (see ``partial_softmax.py``). ``m`` is a stabiliser, not a functi
 
 Why a custom autograd Function: the natural ``k[idx]`` gather is ``[N, K, H, E]`` -- 27x the size of
 ``k`` for a 3x3x3 window -- and plain autograd would keep it (and the ``[N, K, H]`` weights) alive for
-backward. Here only ``q, k, v, idx`` and the ``[N, H]`` statistics are saved; the gathers are recomputed
-chunk by chunk in backward, and queries are processed in chunks so the transient gather stays below
-``chunk_elements``. Attention dropout draws its mask from a saved seed, so the mask is regenerated in
+backward. Here only ``q, k, v``, the neighbour table (and its transpose) and the ``[N, H]`` statistics
+are saved; the gathers are recomputed chunk by chunk in backward, and queries are processed in chunks
+so the transient gather stays below ``chunk_elements``. dK and dV are gathered through the transposed
+table (``index_ops``) rather than scattered, which is several times faster on CPU and deterministic. Attention dropout draws its mask from a saved seed, so the mask is regenerated in
 backward instead of stored.
 """
 from __future__ import annotations
@@ -23,6 +24,8 @@ import contextlib
 from typing import Optional, Tuple
 
 import torch
+
+from .index_ops import transpose_table
 
 # Upper bound on elements of one transient [chunk, K, H, E] gather (fp32: 4 bytes each).
 DEFAULT_CHUNK_ELEMENTS = 1 << 24
@@ -56,7 +59,7 @@ def _dropout_keep(shape, p: float, seed: int, chunk_id: int, device) -> torch.Te
 class _NeighborhoodAttention(torch.autograd.Function):
 
     @staticmethod
-    def forward(ctx, q, k, v, idx, scale: float, dropout_p: float, seed: int, chunk_elements: int):
+    def forward(ctx, q, k, v, idx, idx_t, scale: float, dropout_p: float, seed: int, chunk_elements: int):
         n, h, e = q.shape
         kk = idx.shape[1]
         dv = v.shape[-1]
@@ -82,28 +85,30 @@ class _NeighborhoodAttention(torch.autograd.Function):
                     keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device)
                     p = p * keep / (1.0 - dropout_p)
                 y[a:b] = torch.einsum("nkh,nkhd->nhd", p.to(v.dtype), _gather(v, safe)).to(acc)
-        ctx.save_for_backward(q, k, v, idx, mx)
-        ctx.cfg = (scale, dropout_p, seed, rows)
+        ctx.save_for_backward(q, k, v, idx, idx_t, mx)
+        ctx.cfg = (scale, dropout_p, seed, rows, chunk_elements)
         ctx.mark_non_differentiable(mx)
         return y, den, mx
 
     @staticmethod
     def backward(ctx, gy, gden, _gmx):
-        q, k, v, idx, mx = ctx.saved_tensors
-        scale, dropout_p, seed, rows = ctx.cfg
+        q, k, v, idx, idx_t, mx = ctx.saved_tensors
+        scale, dropout_p, seed, rows, chunk_elements = ctx.cfg
         n, h, e = q.shape
+        kk = idx.shape[1]
         dv = v.shape[-1]
-        need_q, need_k, need_v = ctx.needs_input_grad[:3]
         acc = mx.dtype
+        need_q, need_k, need_v = ctx.needs_input_grad[:3]
         gq = torch.zeros(q.shape, dtype=acc, device=q.device) if need_q else None
-        gk = torch.zeros(k.shape, dtype=acc, device=k.device) if need_k else None
-        gv = torch.zeros(v.shape, dtype=acc, device=v.device) if need_v else None
         if gy is None:
             gy = q.new_zeros((n, h, dv), dtype=acc)
         if gden is None:
             gden = q.new_zeros((n, h), dtype=acc)
         gy, gden = gy.to(acc), gden.to(acc)
         m_safe = torch.where(torch.isfinite(mx), mx, torch.zeros_like(mx))
+        # pass 1, over query chunks: dq, and the per-edge weights that dk and dv need
+        gs_all = torch.zeros((n, kk, h), dtype=acc, device=q.device)   # dL/ds_ij (scaled)
+        pd_all = torch.zeros((n, kk, h), dtype=acc, device=q.device)   # dropped-out weights
         with _no_autocast(q.device):
             for ci, a in enumerate(range(0, n, rows)):
                 b = min(n, a + rows)
@@ -111,35 +116,48 @@ class _NeighborhoodAttention(torch.autograd.Function):
                 valid = (ids >= 0).unsqueeze(-1)
                 safe = ids.clamp(min=0)
                 qc = q[a:b].to(acc)
-                kg = _gather(k, safe).to(acc)                                               # [n, K, H, E]
+                kg = _gather(k, safe).to(acc)                                      # [n, K, H, E]
                 s = torch.einsum("nhe,nkhe->nkh", qc, kg) * scale
                 s = s.masked_fill(~valid, float("-inf"))
                 p = torch.exp(s - m_safe[a:b].unsqueeze(1))                        # [n, K, H]
-                vg = _gather(v, safe).to(acc)                                               # [n, K, H, Dv]
-                gyc = gy[a:b]
-                gpd = torch.einsum("nhd,nkhd->nkh", gyc, vg)                       # dL/d(dropped p)
+                gpd = torch.einsum("nhd,nkhd->nkh", gy[a:b], _gather(v, safe).to(acc))
                 if dropout_p > 0:
                     keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device) / (1.0 - dropout_p)
-                    pd = p * keep
+                    pd_all[a:b] = p * keep
                     gp = gpd * keep + gden[a:b].unsqueeze(1)
                 else:
-                    pd = p
+                    pd_all[a:b] = p
                     gp = gpd + gden[a:b].unsqueeze(1)
-                flat = safe.reshape(-1)
-                if need_v:
-                    gv.index_add_(0, flat, (pd.unsqueeze(-1) * gyc.unsqueeze(1)).reshape(-1, h, dv))
-                gs = p * gp * scale                                                # [n, K, H]
+                gs = p * gp * scale
+                gs_all[a:b] = gs
                 if need_q:
                     gq[a:b] = torch.einsum("nkh,nkhe->nhe", gs, kg)
+            # pass 2, over key chunks: dk_j = sum_i gs_ij q_i, dv_j = sum_i pd_ij gy_i, gathered through
+            # the transposed neighbour table (flat edge ids i * K + slot)
+            gk = torch.zeros(k.shape, dtype=acc, device=k.device) if need_k else None
+            gv = torch.zeros(v.shape, dtype=acc, device=v.device) if need_v else None
+            m_keys, kt = idx_t.shape
+            krows = _chunk_rows(m_keys, kt, h, max(e, dv), chunk_elements)
+            gs_flat, pd_flat = gs_all.view(n * kk, h), pd_all.view(n * kk, h)
+            for a in range(0, m_keys, krows):
+                b = min(m_keys, a + krows)
+                edges = idx_t[a:b]
+                valid = (edges >= 0).unsqueeze(-1)
+                safe = edges.clamp(min=0)
+                src = torch.div(safe, kk, rounding_mode="floor")                   # query row of each edge
                 if need_k:
-                    gk.index_add_(0, flat, (gs.unsqueeze(-1) * qc.unsqueeze(1)).reshape(-1, h, e))
+                    w = _gather(gs_flat, safe).masked_fill(~valid, 0.0)            # [n, Kt, H]
+                    gk[a:b] = torch.einsum("nkh,nkhe->nhe", w, _gather(q, src).to(acc))
+                if need_v:
+                    w = _gather(pd_flat, safe).masked_fill(~valid, 0.0)
+                    gv[a:b] = torch.einsum("nkh,nkhd->nhd", w, _gather(gy, src))
         return (gq.to(q.dtype) if need_q else None, gk.to(k.dtype) if need_k else None,
-                gv.to(v.dtype) if need_v else None, None, None, None, None, None)
+                gv.to(v.dtype) if need_v else None, None, None, None, None, None, None)
 
 
 def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, idx: torch.Tensor,
                            scale: float, dropout_p: float = 0.0,
-                           chunk_elements: int = DEFAULT_CHUNK_ELEMENTS,
+                           chunk_elements: int = DEFAULT_CHUNK_ELEMENTS, idx_t: Optional[torch.Tensor] = None,
                            ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Partial softmax attention of each query over its neighbour list.
 
@@ -149,6 +167,8 @@ def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, id
         scale: logit scale (``1/sqrt(head_dim)``).
         dropout_p: attention-weight dropout (applied to the weights in ``Y`` only, so ``Y / D`` is the
             dropped-out softmax average, as in standard attention dropout).
+        idx_t: ``index_ops.transpose_table(idx, M)``; pass it when one neighbour table serves many calls
+            (computed here otherwise). Backward gathers through it instead of scattering.
     Returns:
         ``(Y [N, H, Dv], D [N, H], m [N, H])`` in float32 (float64 for float64 inputs); ``m = -inf`` for
         a query with no neighbour.
@@ -158,7 +178,10 @@ def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, id
     if k.shape[:2] != v.shape[:2] or q.shape[1:] != k.shape[1:]:
         raise ValueError(f"shape mismatch: q {tuple(q.shape)}, k {tuple(k.shape)}, v {tuple(v.shape)}")
     seed = int(torch.randint(0, 1 << 62, (1,)).item()) if dropout_p > 0 else 0
-    return _NeighborhoodAttention.apply(q, k, v, idx.long(), float(scale), float(dropout_p), seed,
+    idx = idx.long()
+    if idx_t is None:
+        idx_t = transpose_table(idx, k.shape[0])
+    return _NeighborhoodAttention.apply(q, k, v, idx, idx_t, float(scale), float(dropout_p), seed,
                                         int(chunk_elements))
 
 

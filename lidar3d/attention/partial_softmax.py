@@ -37,15 +37,13 @@ def normalize_partial(p: Partial) -> torch.Tensor:
     return y / d.clamp(min=torch.finfo(d.dtype).tiny).unsqueeze(-1)
 
 
-def gather_partial(p: Partial, index: torch.Tensor) -> Partial:
-    """Rows ``index`` (Long ``[N]``, ``-1`` = none -> empty partial) of a partial result.
-
-    This is GHA's interpolation (eq. 7.4/7.8): a fine token takes its parent's (Y, D, m).
-    """
+def interpolate_partial(p: Partial, hierarchy, h: int) -> Partial:
+    """The level-(h+1) partial result ``p`` inherited by the tokens of level ``h`` (GHA's interpolation,
+    eq. 7.4/7.8: a token takes its parent's (Y, D, m); a token without parent gets an empty partial)."""
     y, d, m = p
-    safe = index.clamp(min=0)
-    has = (index >= 0).unsqueeze(-1)
-    yg = torch.where(has.unsqueeze(-1), y[safe], torch.zeros((), dtype=y.dtype, device=y.device))
-    dg = torch.where(has, d[safe], torch.zeros((), dtype=d.dtype, device=d.device))
-    mg = torch.where(has, m[safe], torch.full((), float("-inf"), dtype=m.dtype, device=m.device))
+    up = hierarchy.levels[h].up
+    yg = hierarchy.interpolate(y, h)
+    dg = hierarchy.interpolate(d, h)
+    mg = torch.where((up >= 0).unsqueeze(-1), m.index_select(0, up.clamp(min=0)),
+                     torch.full((), float("-inf"), dtype=m.dtype, device=m.device))
     return yg, dg, mg

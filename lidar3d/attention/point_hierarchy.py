@@ -57,7 +57,6 @@ def build_point_hierarchy(pos: torch.Tensor, batch: torch.Tensor, k: int = 6, sa
         up = torch.full((len(batch),), -1, dtype=torch.long, device=batch.device)
         up[act_rows] = nearest[:, 0]
         level.up = up
-        level.up_rows = act_rows
         level.members = members
         pos, batch = coarse_pos, coarse_batch
     return Hierarchy(levels)

@@ -69,8 +69,6 @@ def build_voxel_hierarchy(pos: torch.Tensor, batch: torch.Tensor, grid: torch.Te
         up = torch.full((len(batch),), -1, dtype=torch.long, device=batch.device)
         up[act_rows] = parent
         level.up = up
-        level.up_rows = act_rows
-        level.counts = torch.bincount(parent, minlength=coarse.shape[0])
         pos = mean_by_index(pos[act_rows], parent, coarse.shape[0])
         coords = coarse
         batch = coarse[:, 0].long()
