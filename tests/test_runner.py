@@ -153,3 +153,22 @@ def test_max_keep_ckpts_and_several_metrics(tmp_path):
     assert load_checkpoint(os.path.join(tmp_path, "latest.pth"))["meta"]["epoch"] == 4
     assert set(runner.last_metrics) == {"mse", "neg_mse", "count", "num_samples"}
     assert runner.last_metrics["num_samples"] == 32
+
+
+def test_resume_from_checkpoint_taken_at_the_last_batch_of_an_epoch(tmp_path):
+    """A checkpoint saved after an epoch's last batch but before its end-of-epoch hooks: resuming
+    runs that epoch's validation and checkpoint and nothing else."""
+    from lidar3d.engine.checkpoint import save_checkpoint
+
+    runner = Runner.from_cfg(toy_config(tmp_path / "full"), device="cpu")
+    runner.train()
+    state = runner.checkpoint_state()
+    state["meta"].update(epoch=3, inner_iter=8)  # what an iter_interval save at iteration 32 records
+    save_checkpoint(state, os.path.join(tmp_path, "mid.pth"))
+    again = Runner.from_cfg(toy_config(tmp_path / "again", resume=os.path.join(tmp_path, "mid.pth")), device="cpu")
+    again.train()
+    assert (again.epoch, again.iter, again.inner_iter) == (4, 32, 0)
+    assert os.path.isfile(os.path.join(tmp_path, "again", "epoch_4.pth"))
+    log = read_log(tmp_path / "again")
+    assert [r["epoch"] for r in log if r["mode"] == "val"] == [4]
+    assert not [r for r in log if r["mode"] == "train"]  # no batch was trained again

@@ -394,7 +394,9 @@ class Runner:
         self.call_hook("before_run")
         self.model.train()
         loader = self.train_dataloader
-        while self.iter < self.max_iters and (not self.by_epoch or self.epoch < self.max_epochs):
+        # An epoch loop also finishes an epoch whose batches were all done before a resume (its
+        # validation and checkpoint were still to come); an iteration loop stops at max_iters.
+        while self.epoch < self.max_epochs if self.by_epoch else self.iter < self.max_iters:
             self._train_epoch(loader)
         self.call_hook("after_run")
         self.training = False
