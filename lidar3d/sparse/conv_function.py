@@ -25,6 +25,21 @@ from .kernel_map import KernelMap
 #: Pair rows x output channels held at once in the per-pair buffer (64 MiB of float32).
 BUFFER_ELEMENTS = 1 << 24
 
+_workspace = {}
+
+
+def _buffer(like: torch.Tensor, rows: int, cols: int) -> torch.Tensor:
+    """A reused ``[rows, cols]`` scratch buffer. Fresh large CPU allocations are mmapped and
+    page-faulted on every call (tens of ms per conv), so one buffer per (device, dtype) is kept and
+    grown; it only lives inside one conv call (never saved for backward)."""
+    key = (like.device, like.dtype)
+    need = rows * cols
+    buf = _workspace.get(key)
+    if buf is None or buf.numel() < need:
+        buf = like.new_empty(max(need, 1))
+        _workspace[key] = buf
+    return buf[:need].view(rows, cols)
+
 
 def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False) -> torch.Tensor:
     """``[n_out, C_out]`` = the sparse conv of ``features [n_in, C_in]`` with ``weight [K, C_in, C_out]``.
@@ -39,7 +54,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     budget = max(1 << 12, BUFFER_ELEMENTS // max(1, c_out))
     for k0, k1, order, offsets in kmap.reduce_groups(transposed, budget):
         base = kmap.ptr[k0]
-        buf = features.new_empty((kmap.ptr[k1] - base, c_out))
+        buf = _buffer(features, kmap.ptr[k1] - base, c_out)
         for k in range(k0, k1):
             a, b = kmap.ptr[k], kmap.ptr[k + 1]
             if a < b:

@@ -83,11 +83,21 @@ class KernelMap:
         dst = (self.in_idx if transposed else self.out_idx)[a:b]
         counts = torch.tensor([self.ptr[k + 1] - self.ptr[k] for k in range(k0, k1)], device=device)
         k_local = torch.repeat_interleave(torch.arange(k1 - k0, device=device), counts)
-        hits = torch.zeros((k1 - k0) * n_dst, dtype=torch.int32, device=device)
         flat = k_local * n_dst + dst
-        hits[flat] = 1
-        rank = (torch.cumsum(hits.view(k1 - k0, n_dst), 0, dtype=torch.int32) - 1).view(-1)[flat]
-        per_row = torch.bincount(dst, minlength=n_dst)
+        if self.table is not None and self.identity_offset is not None:
+            # submanifold: the neighbour table already says which (offset, row) pairs exist; the
+            # transposed direction of offset k is the table row of the mirrored offset K - 1 - k
+            K = self.kernel_volume
+            t = self.table.t()
+            hits = (t[K - k1:K - k0].flip(0) if transposed else t[k0:k1]) >= 0
+            if self.identity_offset in range(k0, k1):
+                hits[self.identity_offset - k0] = False
+        else:
+            hits = torch.zeros((k1 - k0) * n_dst, dtype=torch.bool, device=device)
+            hits[flat] = True
+            hits = hits.view(k1 - k0, n_dst)
+        rank = (torch.cumsum(hits, 0, dtype=torch.int32) - 1).view(-1)[flat]
+        per_row = hits.sum(0)
         offsets = torch.cumsum(per_row, 0) - per_row
         order = torch.empty_like(dst)
         order[offsets[dst] + rank.long()] = torch.arange(b - a, device=device)
