@@ -82,3 +82,17 @@ def test_second_and_fpn_alone():
 def test_too_small_grid_is_an_error():
     with pytest.raises(ValueError, match="too small"):
         build(dict(SMALL, point_cloud_range=(-6.4, -6.4, -0.2, 6.4, 6.4, 0.2)), BACKBONES)
+
+
+@pytest.mark.parametrize("attention", ["Local", "GHA"])
+def test_attention_at_the_end_of_the_sparse_encoder(attention):
+    cfg = dict(SMALL, middle_encoder=dict(SMALL["middle_encoder"], attention=dict(
+        type="AttentionBlock", attention=dict(type=attention), channels=16, ffn_channels=16, num_layers=1,
+        num_heads=2)))
+    torch.manual_seed(0)
+    net = build(cfg, BACKBONES)
+    assert net.middle_encoder.attention.in_channels == 16
+    out = net(collate([dict(points=_points(500, 0)), dict(points=_points(200, 1))])["points"], 2)
+    out.mean().backward()
+    assert out.shape == (2, net.out_channels, 8, 8)
+    assert net.middle_encoder.attention.layers[0].qkv.weight.grad.abs().sum() > 0
