@@ -25,9 +25,10 @@ def test_training_halves_the_loss(tmp_path):
     train = [r for r in read_log(tmp_path) if r["mode"] == "train"]
     assert train[0]["iter"] == 4 and train[-1]["iter"] == 6 * 8
     assert train[-1]["loss_mse"] < 0.5 * train[0]["loss_mse"]
-    for key in ("epoch", "lr", "loss_mse", "loss_l1", "loss", "mean_abs_pred", "time"):
+    for key in ("epoch", "lr", "loss_mse", "loss_l1", "loss", "mean_abs_pred", "time", "data_time"):
         assert key in train[0]
     # 'loss' is the sum of the loss_* terms only (mean_abs_pred is logged, not optimised)
+    assert 0 <= train[0]["data_time"] <= train[0]["time"]
     assert train[0]["loss"] == pytest.approx(train[0]["loss_mse"] + train[0]["loss_l1"], rel=1e-5)
     # the merged config is dumped into the work dir and loads back
     assert Config.fromfile(os.path.join(tmp_path, "config.py")).model.type == "ToyMLP"

@@ -2,7 +2,8 @@
 
 Every ``interval`` iterations one JSON object is appended to ``log.jsonl``:
 ``{"mode": "train", "epoch", "iter", "lr", <each loss term>, "time", "data_time"}`` where loss terms
-and times are means over the iterations since the previous line (``time``: seconds per iteration).
+and times are means over the iterations since the previous line (``time``: seconds per iteration,
+``data_time``: the part of it spent waiting for the batch).
 Each validation appends ``{"mode": "val", "epoch", "iter", <each metric>}``. Rank 0 only.
 """
 from __future__ import annotations
@@ -54,6 +55,10 @@ class LoggerHook(Hook):
             from tqdm import tqdm
             self._bar = tqdm(total=runner.iters_per_epoch, initial=runner.inner_iter, dynamic_ncols=True,
                              desc=f"epoch {runner.epoch + 1}/{runner.max_epochs}")
+
+    def before_train_iter(self, runner, batch_idx, batch) -> None:
+        if self._tick is not None:  # time spent waiting for this batch
+            self._sums["data_time"] += time.perf_counter() - self._tick
 
     def after_train_iter(self, runner, batch_idx, batch, outputs) -> None:
         now = time.perf_counter()
