@@ -105,6 +105,12 @@ def _read_file(path: str) -> dict:
             ns = runpy.run_path(path)
         except SyntaxError as err:
             raise ConfigError(f"{path}, line {err.lineno}: syntax error: {err.msg}") from err
+        except Exception as err:  # NameError, ImportError, ... while running the file
+            import traceback
+            lines = [f.lineno for f in traceback.extract_tb(err.__traceback__)
+                     if os.path.abspath(f.filename) == os.path.abspath(path)]
+            where = f", line {lines[-1]}" if lines else ""
+            raise ConfigError(f"{path}{where}: {type(err).__name__}: {err}") from err
         return {k: v for k, v in ns.items()
                 if not k.startswith("__") and not callable(v) and not isinstance(v, type(os))}
     if path.endswith((".yaml", ".yml")):

@@ -139,6 +139,9 @@ def test_syntax_and_format_errors_name_file_and_line(tmp_path):
     yml = write(tmp_path / "broken.yaml", "a: 1\nb: [1, 2\n")
     with pytest.raises(ConfigError, match=r"broken\.yaml, line \d+"):
         Config.fromfile(yml)
+    bad_name = write(tmp_path / "name.py", "a = 1\nb = undefined_name + 1\n")
+    with pytest.raises(ConfigError, match=r"name\.py, line 2: NameError"):
+        Config.fromfile(bad_name)
     lst = write(tmp_path / "list.yaml", "- 1\n- 2\n")
     with pytest.raises(ConfigError, match="mapping"):
         Config.fromfile(lst)
