@@ -20,7 +20,7 @@ class VoxelNet(nn.Module):
 
     ``H, W`` = the BEV grid (y rows, x columns) of ``point_cloud_range`` divided by ``out_stride``
     input voxels; a detector head maps cell ``(iy, ix)`` to metres with ``point_cloud_range`` and the
-    map size. Attributes: ``out_channels``, ``out_stride``, ``grid_size`` (X, Y, Z), ``voxel_size``,
+    map size. Attributes: ``in_channels``, ``out_channels``, ``out_stride``, ``grid_size`` (X, Y, Z), ``voxel_size``,
     ``point_cloud_range``.
 
     Args:
@@ -39,6 +39,7 @@ class VoxelNet(nn.Module):
         super().__init__()
         from ...ops.voxelize import grid_size
 
+        self.in_channels = int(in_channels)
         self.voxel_size = tuple(float(v) for v in voxel_size)
         self.point_cloud_range = tuple(float(v) for v in point_cloud_range)
         self.grid_size = grid_size(self.voxel_size, self.point_cloud_range)
