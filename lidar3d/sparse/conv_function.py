@@ -41,16 +41,29 @@ def _buffer(like: torch.Tensor, rows: int, cols: int) -> torch.Tensor:
     return buf[:need].view(rows, cols)
 
 
-def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False) -> torch.Tensor:
+def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False,
+                     grad_weight_from: torch.Tensor = None):
     """``[n_out, C_out]`` = the sparse conv of ``features [n_in, C_in]`` with ``weight [K, C_in, C_out]``.
 
     ``transposed=True`` runs the map backwards (outputs at the map's input sites): the transposed
-    conv used by ``SparseInverseConv3d`` and by the input gradient.
+    conv used by ``SparseInverseConv3d`` and by the input gradient. In the backward pass
+    (``features`` = output gradient, ``weight`` = layer weight transposed per offset) pass the layer
+    input as ``grad_weight_from`` to also get the layer's weight gradient ``[K, C_in, C_out]`` from
+    the same gathered rows; the result is then ``(grad_input, grad_weight)``.
     """
     c_out = weight.shape[2]
     n_dst = kmap.n_in if transposed else kmap.n_out
     src_all = kmap.out_idx if transposed else kmap.in_idx
-    out = features.mm(weight[kmap.identity_offset]) if kmap.identity_offset is not None else None
+    dst_all = kmap.in_idx if transposed else kmap.out_idx
+    grad_w = None
+    if grad_weight_from is not None:
+        # weight [K, C_a, C_b] here is the layer weight transposed; its gradient is [K, C_b, C_a]
+        grad_w = features.new_zeros((weight.shape[0], c_out, weight.shape[1]))
+    out = None
+    if kmap.identity_offset is not None:
+        out = features.mm(weight[kmap.identity_offset])
+        if grad_w is not None:
+            torch.mm(grad_weight_from.t(), features, out=grad_w[kmap.identity_offset])
     budget = max(1 << 12, BUFFER_ELEMENTS // max(1, c_out))
     for k0, k1, order, offsets in kmap.reduce_groups(transposed, budget):
         base = kmap.ptr[k0]
@@ -58,12 +71,15 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
         for k in range(k0, k1):
             a, b = kmap.ptr[k], kmap.ptr[k + 1]
             if a < b:
-                torch.mm(features.index_select(0, src_all[a:b]), weight[k], out=buf[a - base:b - base])
+                gathered = features.index_select(0, src_all[a:b])
+                torch.mm(gathered, weight[k], out=buf[a - base:b - base])
+                if grad_w is not None:
+                    torch.mm(grad_weight_from.index_select(0, dst_all[a:b]).t(), gathered, out=grad_w[k])
         part = F.embedding_bag(order, buf, offsets, mode="sum")
         out = part if out is None else out.add_(part)
     if out is None:
         out = features.new_zeros((n_dst, c_out))
-    return out
+    return out if grad_w is None else (out, grad_w)
 
 
 def kernel_map_weight_grad(features: torch.Tensor, grad_out: torch.Tensor, kmap: KernelMap,
@@ -99,9 +115,13 @@ class SparseConvFunction(torch.autograd.Function):
         features, weight = ctx.saved_tensors
         grad_out = grad_out.contiguous()
         grad_x = grad_w = None
-        if ctx.needs_input_grad[0]:
+        if ctx.needs_input_grad[0] and ctx.needs_input_grad[1]:
+            # one pass: the gathered gradient rows serve both the input and the weight gradient
+            grad_x, grad_w = apply_kernel_map(grad_out, weight.transpose(1, 2), ctx.kmap, not ctx.transposed,
+                                              grad_weight_from=features)
+        elif ctx.needs_input_grad[0]:
             grad_x = apply_kernel_map(grad_out, weight.transpose(1, 2), ctx.kmap, not ctx.transposed)
-        if ctx.needs_input_grad[1]:
+        elif ctx.needs_input_grad[1]:
             grad_w = kernel_map_weight_grad(features, grad_out, ctx.kmap, ctx.transposed)
         return grad_x, grad_w, None, None
 

@@ -155,7 +155,9 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     inverse[order] = rows                      # sorted position of each caller row
     rx, ry, rz = kx // 2, ky // 2, kz // 2
     dz = dil[2]
-    table = torch.full((K, n + 1), -1, dtype=torch.long, device=device)  # column n: scatter dump
+    table = torch.empty((K, n + 1), dtype=torch.long, device=device)  # column n: scatter dump
+    table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
+    order_pad = torch.cat([order, order.new_full((1,), -1)])
     centre_column = rx * ky + ry
     for ix in range(kx):
         for iy in range(ky):
@@ -172,10 +174,12 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
                 pos = torch.searchsorted(sorted_keys, first)
                 steps, base_j = range(0, dz * (kz - 1) + 1), 0
             for m in steps:
-                hit = padded[pos] == first + m
+                hit = padded[pos] == (first + m if m else first)
                 if m % dz == 0:
-                    table[column * kz + base_j + m // dz, :n] = torch.where(hit, order[pos.clamp_max(n - 1)], -1)
-                pos = pos + hit
+                    row = table[column * kz + base_j + m // dz, :n]
+                    torch.index_select(order_pad, 0, pos, out=row)
+                    row.masked_fill_(~hit, -1)
+                pos += hit
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]
     half = K // 2
     upper = table[half + 1:, :n]
@@ -202,8 +206,8 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     upper = table_t[half + 1:]
     valid = upper >= 0
     counts = valid.sum(1).tolist()
-    k_ids, rows = valid.nonzero(as_tuple=True)
-    src = upper[k_ids, rows]
+    rows = valid.nonzero(as_tuple=True)[1]
+    src = upper.masked_select(valid)
     # offset half+1+u: out = rows, in = src ; mirrored offset half-1-u: out = src, in = rows
     starts = [0]
     for c in counts:
