@@ -36,8 +36,8 @@ def _chunk_rows(n: int, k: int, h: int, e: int, budget: int) -> int:
 
 
 def _gather(x: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
-    """``x[rows]`` for ``x [M, ...]`` and ``rows [n, K]`` via one ``index_select`` (faster on CPU)."""
-    return x.index_select(0, rows.reshape(-1)).view(rows.shape + x.shape[1:])
+    """Head-major gather: ``x [H, M, ...]``, ``rows [n, K]`` -> ``[H, n, K, ...]`` (one index_select)."""
+    return x.index_select(1, rows.reshape(-1)).view((x.shape[0],) + tuple(rows.shape) + tuple(x.shape[2:]))
 
 
 def _no_autocast(device: torch.device):
@@ -56,7 +56,13 @@ def _dropout_keep(shape, p: float, seed: int, chunk_id: int, device) -> torch.Te
     return torch.rand(shape, generator=gen, device=device) >= p
 
 
+def _head_major(x: torch.Tensor) -> torch.Tensor:
+    return x.transpose(0, 1).contiguous()
+
+
 class _NeighborhoodAttention(torch.autograd.Function):
+    """Works head-major (``[H, N, E]``) inside, so every gathered ``[H, n, K, E]`` block is a batch of
+    row-major matrices and each product is one ``matmul`` with no layout copy."""
 
     @staticmethod
     def forward(ctx, q, k, v, idx, idx_t, scale: float, dropout_p: float, seed: int, chunk_elements: int):
@@ -65,94 +71,94 @@ class _NeighborhoodAttention(torch.autograd.Function):
         dv = v.shape[-1]
         rows = _chunk_rows(n, kk, h, max(e, dv), chunk_elements)
         acc = torch.promote_types(q.dtype, torch.float32)   # softmax statistics: fp32 (fp64 stays fp64)
-        y = q.new_zeros((n, h, dv), dtype=acc)
-        den = q.new_zeros((n, h), dtype=acc)
-        mx = q.new_full((n, h), float("-inf"), dtype=acc)
+        qh, kh, vh = _head_major(q), _head_major(k), _head_major(v)
+        y = q.new_zeros((h, n, dv), dtype=acc)
+        den = q.new_zeros((h, n), dtype=acc)
+        mx = q.new_full((h, n), float("-inf"), dtype=acc)
         with _no_autocast(q.device):
             for ci, a in enumerate(range(0, n, rows)):
                 b = min(n, a + rows)
                 ids = idx[a:b]
-                valid = (ids >= 0).unsqueeze(-1)                                   # [n, K, 1]
+                valid = ids >= 0                                                   # [n, K]
                 safe = ids.clamp(min=0)
-                s = torch.einsum("nhe,nkhe->nkh", q[a:b], _gather(k, safe)).to(acc) * scale  # [n, K, H]
-                s = s.masked_fill(~valid, float("-inf"))
-                m = s.amax(dim=1)                                                  # [n, H]
+                s = torch.matmul(_gather(kh, safe), qh[:, a:b].unsqueeze(-1)).squeeze(-1)   # [H, n, K]
+                s = s.to(acc).mul_(scale).masked_fill_(~valid, float("-inf"))
+                m = s.amax(dim=-1)                                                 # [H, n]
                 m_safe = torch.where(torch.isfinite(m), m, torch.zeros_like(m))
-                p = torch.exp(s - m_safe.unsqueeze(1))                             # invalid -> 0
-                den[a:b] = p.sum(dim=1)
-                mx[a:b] = m
+                p = torch.exp(s - m_safe.unsqueeze(-1))                            # invalid -> 0
+                den[:, a:b] = p.sum(dim=-1)
+                mx[:, a:b] = m
                 if dropout_p > 0:
                     keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device)
                     p = p * keep / (1.0 - dropout_p)
-                y[a:b] = torch.einsum("nkh,nkhd->nhd", p.to(v.dtype), _gather(v, safe)).to(acc)
-        ctx.save_for_backward(q, k, v, idx, idx_t, mx)
-        ctx.cfg = (scale, dropout_p, seed, rows, chunk_elements)
-        ctx.mark_non_differentiable(mx)
-        return y, den, mx
+                y[:, a:b] = torch.matmul(p.to(v.dtype).unsqueeze(-2), _gather(vh, safe)).squeeze(-2)
+        ctx.save_for_backward(qh, kh, vh, idx, idx_t, mx)
+        ctx.cfg = (scale, dropout_p, seed, rows, chunk_elements, q.dtype, k.dtype, v.dtype)
+        mx_out = mx.t()
+        ctx.mark_non_differentiable(mx_out)
+        return y.transpose(0, 1), den.t(), mx_out
 
     @staticmethod
     def backward(ctx, gy, gden, _gmx):
-        q, k, v, idx, idx_t, mx = ctx.saved_tensors
-        scale, dropout_p, seed, rows, chunk_elements = ctx.cfg
-        n, h, e = q.shape
+        qh, kh, vh, idx, idx_t, mx = ctx.saved_tensors
+        scale, dropout_p, seed, rows, chunk_elements, q_dtype, k_dtype, v_dtype = ctx.cfg
+        h, n, e = qh.shape
         kk = idx.shape[1]
-        dv = v.shape[-1]
+        dv = vh.shape[-1]
         acc = mx.dtype
+        dev = qh.device
         need_q, need_k, need_v = ctx.needs_input_grad[:3]
-        gq = torch.zeros(q.shape, dtype=acc, device=q.device) if need_q else None
-        if gy is None:
-            gy = q.new_zeros((n, h, dv), dtype=acc)
-        if gden is None:
-            gden = q.new_zeros((n, h), dtype=acc)
-        gy, gden = gy.to(acc), gden.to(acc)
+        gyh = _head_major(gy.to(acc)) if gy is not None else qh.new_zeros((h, n, dv), dtype=acc)
+        gdh = gden.to(acc).t() if gden is not None else qh.new_zeros((h, n), dtype=acc)
         m_safe = torch.where(torch.isfinite(mx), mx, torch.zeros_like(mx))
+        gq = torch.zeros((h, n, e), dtype=acc, device=dev) if need_q else None
         # pass 1, over query chunks: dq, and the per-edge weights that dk and dv need
-        gs_all = torch.zeros((n, kk, h), dtype=acc, device=q.device)   # dL/ds_ij (scaled)
-        pd_all = torch.zeros((n, kk, h), dtype=acc, device=q.device)   # dropped-out weights
-        with _no_autocast(q.device):
+        gs_all = torch.zeros((h, n, kk), dtype=acc, device=dev)   # dL/ds_ij (scaled)
+        pd_all = torch.zeros((h, n, kk), dtype=acc, device=dev)   # dropped-out weights
+        with _no_autocast(dev):
             for ci, a in enumerate(range(0, n, rows)):
                 b = min(n, a + rows)
                 ids = idx[a:b]
-                valid = (ids >= 0).unsqueeze(-1)
+                valid = ids >= 0
                 safe = ids.clamp(min=0)
-                qc = q[a:b].to(acc)
-                kg = _gather(k, safe).to(acc)                                      # [n, K, H, E]
-                s = torch.einsum("nhe,nkhe->nkh", qc, kg) * scale
-                s = s.masked_fill(~valid, float("-inf"))
-                p = torch.exp(s - m_safe[a:b].unsqueeze(1))                        # [n, K, H]
-                gpd = torch.einsum("nhd,nkhd->nkh", gy[a:b], _gather(v, safe).to(acc))
+                kg = _gather(kh, safe).to(acc)                                     # [H, n, K, E]
+                s = torch.matmul(kg, qh[:, a:b].to(acc).unsqueeze(-1)).squeeze(-1).mul_(scale)
+                s = s.masked_fill_(~valid, float("-inf"))
+                p = torch.exp(s - m_safe[:, a:b].unsqueeze(-1))                    # [H, n, K]
+                gpd = torch.matmul(_gather(vh, safe).to(acc), gyh[:, a:b].unsqueeze(-1)).squeeze(-1)
                 if dropout_p > 0:
-                    keep = _dropout_keep(p.shape, dropout_p, seed, ci, q.device) / (1.0 - dropout_p)
-                    pd_all[a:b] = p * keep
-                    gp = gpd * keep + gden[a:b].unsqueeze(1)
+                    keep = _dropout_keep(p.shape, dropout_p, seed, ci, dev) / (1.0 - dropout_p)
+                    pd_all[:, a:b] = p * keep
+                    gp = gpd * keep + gdh[:, a:b].unsqueeze(-1)
                 else:
-                    pd_all[a:b] = p
-                    gp = gpd + gden[a:b].unsqueeze(1)
+                    pd_all[:, a:b] = p
+                    gp = gpd + gdh[:, a:b].unsqueeze(-1)
                 gs = p * gp * scale
-                gs_all[a:b] = gs
+                gs_all[:, a:b] = gs
                 if need_q:
-                    gq[a:b] = torch.einsum("nkh,nkhe->nhe", gs, kg)
+                    gq[:, a:b] = torch.matmul(gs.unsqueeze(-2), kg).squeeze(-2)
             # pass 2, over key chunks: dk_j = sum_i gs_ij q_i, dv_j = sum_i pd_ij gy_i, gathered through
             # the transposed neighbour table (flat edge ids i * K + slot)
-            gk = torch.zeros(k.shape, dtype=acc, device=k.device) if need_k else None
-            gv = torch.zeros(v.shape, dtype=acc, device=v.device) if need_v else None
             m_keys, kt = idx_t.shape
+            gk = torch.zeros((h, m_keys, e), dtype=acc, device=dev) if need_k else None
+            gv = torch.zeros((h, m_keys, dv), dtype=acc, device=dev) if need_v else None
             krows = _chunk_rows(m_keys, kt, h, max(e, dv), chunk_elements)
-            gs_flat, pd_flat = gs_all.view(n * kk, h), pd_all.view(n * kk, h)
+            gs_flat, pd_flat = gs_all.view(h, n * kk), pd_all.view(h, n * kk)
             for a in range(0, m_keys, krows):
                 b = min(m_keys, a + krows)
                 edges = idx_t[a:b]
-                valid = (edges >= 0).unsqueeze(-1)
+                valid = edges >= 0
                 safe = edges.clamp(min=0)
                 src = torch.div(safe, kk, rounding_mode="floor")                   # query row of each edge
                 if need_k:
-                    w = _gather(gs_flat, safe).masked_fill(~valid, 0.0)            # [n, Kt, H]
-                    gk[a:b] = torch.einsum("nkh,nkhe->nhe", w, _gather(q, src).to(acc))
+                    w = _gather(gs_flat, safe).masked_fill_(~valid, 0.0)           # [H, n, Kt]
+                    gk[:, a:b] = torch.matmul(w.unsqueeze(-2), _gather(qh, src).to(acc)).squeeze(-2)
                 if need_v:
-                    w = _gather(pd_flat, safe).masked_fill(~valid, 0.0)
-                    gv[a:b] = torch.einsum("nkh,nkhd->nhd", w, _gather(gy, src))
-        return (gq.to(q.dtype) if need_q else None, gk.to(k.dtype) if need_k else None,
-                gv.to(v.dtype) if need_v else None, None, None, None, None, None, None)
+                    w = _gather(pd_flat, safe).masked_fill_(~valid, 0.0)
+                    gv[:, a:b] = torch.matmul(w.unsqueeze(-2), _gather(gyh, src)).squeeze(-2)
+        return (gq.transpose(0, 1).to(q_dtype) if need_q else None,
+                gk.transpose(0, 1).to(k_dtype) if need_k else None,
+                gv.transpose(0, 1).to(v_dtype) if need_v else None, None, None, None, None, None, None)
 
 
 def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, idx: torch.Tensor,
