@@ -136,3 +136,18 @@ def test_scatter_mean_max():
     assert src.grad.tolist() == [[0, 1], [0, 0], [1, 1], [1, 0]]
     with pytest.raises(ValueError, match="index values"):
         scatter_mean(src, torch.tensor([0, 0, 5, 0]), 3)
+
+
+def test_knn_kdtree_backend_equals_torch():
+    q, qb = _cloud(300, 2, 7)
+    r, rb = _cloud(500, 2, 8)
+    q, r = q.float(), r.float()
+    i_t, d_t = knn(q, r, 8, qb, rb, backend="torch")
+    i_k, d_k = knn(q, r, 8, qb, rb, backend="kdtree")
+    torch.testing.assert_close(d_k, d_t)
+    # indices agree except where two refs are (numerically) equidistant
+    assert (i_k == i_t).float().mean() > 0.999
+    i_a, d_a = knn(q, r[:3], 5, qb, rb[:3], backend="auto")
+    assert torch.equal(i_a == -1, knn(q, r[:3], 5, qb, rb[:3], backend="torch")[0] == -1)
+    with pytest.raises(ValueError, match="backend"):
+        knn(q, r, 2, backend="faiss")
