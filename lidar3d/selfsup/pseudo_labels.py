@@ -148,30 +148,43 @@ def generate_pseudo_labels(ranges: torch.Tensor, angles: torch.Tensor, boxes: to
                            scores: torch.Tensor, K: torch.Tensor, T_cam_from_laser: torch.Tensor,
                            image_size: Tuple[int, int], laser_height: float = 0.0,
                            cfg: Optional[PseudoLabelConfig] = None) -> PseudoLabels:
-    """Pseudo-labels for one scan. ``laser_height`` (m) lifts the scan plane when the extrinsics are
-    given relative to the ground rather than to the laser. Non-finite ranges are no returns."""
+    """Pseudo-labels for one scan seen by a pinhole camera. ``laser_height`` (m) lifts the scan plane
+    when the extrinsics are given relative to the ground rather than to the laser. Non-finite ranges
+    are no returns. Other cameras: :func:`pseudo_labels_with_camera`."""
+    from .cameras import PinholeCamera
+    return pseudo_labels_with_camera(ranges, angles, boxes, scores, PinholeCamera(K, T_cam_from_laser, image_size),
+                                     laser_height, cfg)
+
+
+def pseudo_labels_with_camera(ranges: torch.Tensor, angles: torch.Tensor, boxes: torch.Tensor,
+                              scores: torch.Tensor, camera, laser_height: float = 0.0,
+                              cfg: Optional[PseudoLabelConfig] = None) -> PseudoLabels:
+    """As :func:`generate_pseudo_labels` for any camera with ``project(xyz) -> (uv, depth)``,
+    ``image_size`` (W, H) and ``focal_v`` (see :mod:`.cameras`)."""
     cfg = cfg or PseudoLabelConfig()
     boxes = torch.as_tensor(boxes, dtype=torch.float32).reshape(-1, 4)
     scores = torch.as_tensor(scores, dtype=torch.float32).reshape(-1)
+    if boxes.shape[0] != scores.shape[0]:
+        raise ValueError(f"pseudo-labels: {boxes.shape[0]} image boxes but {scores.shape[0]} scores")
     ranges = torch.as_tensor(ranges, dtype=torch.float32)
     angles = torch.as_tensor(angles, dtype=torch.float32)
     finite = torch.isfinite(ranges)
     xy = scan_to_xy(torch.where(finite, ranges, torch.zeros_like(ranges)), angles)
     xyz = torch.cat([xy, torch.full_like(xy[:, :1], laser_height)], dim=1)
-    uv, _ = project_points(xyz, K, T_cam_from_laser)
+    uv, _ = camera.project(xyz)
     uv = torch.where(finite[:, None], uv, torch.full_like(uv, float("nan")))
     keep = select_boxes(boxes, scores, cfg)
     centers, valid = estimate_centers(xy[finite], uv[finite], boxes[keep], cfg)
     if cfg.person_height_range is not None and centers.shape[0]:
         c3 = torch.cat([centers, torch.full_like(centers[:, :1], laser_height)], dim=1)
-        _, depth = project_points(c3, K, T_cam_from_laser)
-        fy = float(torch.as_tensor(K)[1, 1])
-        implied = depth * (boxes[keep, 3] - boxes[keep, 1]) / fy
+        _, depth = camera.project(c3)
+        implied = depth * (boxes[keep, 3] - boxes[keep, 1]) / camera.focal_v
         lo, hi = cfg.person_height_range
         valid = valid & (implied >= lo) & (implied <= hi)
     kept = keep.clone()
     kept[keep] = valid
-    return PseudoLabels(centers=centers[valid], background=background_mask(uv, boxes, image_size, cfg.background_widen),
+    return PseudoLabels(centers=centers[valid],
+                        background=background_mask(uv, boxes, camera.image_size, cfg.background_widen),
                         kept_boxes=kept)
 
 

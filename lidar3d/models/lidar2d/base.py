@@ -14,6 +14,13 @@ training sample only computes a contiguous run of ``train_crop`` centre beams (c
 the whole scan), centred with probability ``crop_person_prob`` on a random person: the network is
 per-cutout and SPAAM's window is local, so this is exact away from the crop's two ends and makes
 CPU training several times cheaper.
+
+Pseudo-label training (thesis 5.4, ``lidar3d.selfsup``): a batch may carry per-beam ``cls_target [B, P]``
+(1 / 0 / -1 ignore) and ``reg_mask [B, P]`` for its last scan, which replace the distance rule (offsets
+still point to the nearest ``gt_centers``); ``cls_loss`` (a LOSSES config, e.g. ``PartiallyHuberizedBCE``)
+replaces the classification BCE, and ``MixupClassification`` adds eq. 5.2's mixup term on the cutouts
+(``loss_cls`` is then weighted 1 - w and ``loss_mixup`` w). ``loss(batch, terms='main' | 'mixup')``
+computes one half of eq. 5.2's split update (see ``lidar3d.selfsup.split_update``).
 """
 from __future__ import annotations
 
@@ -25,6 +32,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ...registry import LOSSES, build
 from .cutout import centre_points, is_full_circle, make_cutouts, sanitize_ranges, subsample_index
 from .cutout_net import THESIS_CHANNELS, CutoutNet
 from .postprocess import postprocess as run_postprocess
@@ -44,7 +52,8 @@ class Laser2DDetector(nn.Module):
                  pos_radius: float = 0.4, neg_radius: Optional[float] = None, reg_loss: str = "l1",
                  cls_weight: float = 1.0, reg_weight: float = 1.0, box_weight: float = 1.0,
                  yaw_weight: float = 0.2, postprocess: Optional[dict] = None,
-                 train_crop: Optional[int] = None, crop_person_prob: float = 0.5):
+                 train_crop: Optional[int] = None, crop_person_prob: float = 0.5,
+                 cls_loss: Optional[dict] = None):
         super().__init__()
         unknown = set(cutout or {}) - set(DEFAULT_CUTOUT)
         if unknown:
@@ -62,12 +71,18 @@ class Laser2DDetector(nn.Module):
         self.postprocess_cfg = dict(postprocess or dict(type="nms", radius=0.5, score_thresh=0.05))
         self.train_crop = train_crop
         self.crop_person_prob = crop_person_prob
+        self.cls_loss = build(cls_loss, LOSSES) if cls_loss else None
+        self._cutout_mix = None     # (lambda, batch permutation) while the mixup pass runs
 
     # ----------------------------------------------------------------- pieces used by subclasses
     def cutouts(self, scans: torch.Tensor, angles: torch.Tensor, centre_index: torch.Tensor,
                 centre_ranges: Optional[torch.Tensor] = None) -> torch.Tensor:
         """``make_cutouts`` with this model's cutout config."""
-        return make_cutouts(scans, angles, centre_index, centre_ranges, **self.cutout_cfg)
+        cut = make_cutouts(scans, angles, centre_index, centre_ranges, **self.cutout_cfg)
+        if self._cutout_mix is not None:          # mixup of inputs across the batch (thesis eq. 5.2)
+            lam, perm = self._cutout_mix
+            cut = lam * cut + (1 - lam) * cut[perm]
+        return cut
 
     def stride_for(self, angles: torch.Tensor) -> int:
         """Spatial stride on this angular grid: ``stride``, raised so that centre beams are at least
@@ -134,7 +149,36 @@ class Laser2DDetector(nn.Module):
     def forward(self, batch: Dict[str, Any], mode: str = "predict"):
         return self.loss(batch) if mode == "loss" else self.predict(batch)
 
-    def loss(self, batch: Dict[str, Any]) -> Dict[str, torch.Tensor]:
+    def _classification_loss(self, logits: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Mean loss over entries with target >= 0 (soft targets allowed): BCE or ``cls_loss``."""
+        valid = target >= 0
+        if not bool(valid.any()):
+            return logits.sum() * 0.0
+        base = getattr(self.cls_loss, "base", None) if self._mixup_cfg() else self.cls_loss
+        if base is not None:
+            return base(logits[valid], target[valid])
+        return F.binary_cross_entropy_with_logits(logits[valid], target[valid].to(logits.dtype))
+
+    def _mixup_cfg(self):
+        """(weight w, alpha) when ``cls_loss`` is a mixup loss, else None."""
+        if self.cls_loss is not None and hasattr(self.cls_loss, "alpha") and hasattr(self.cls_loss, "weight"):
+            return float(self.cls_loss.weight), float(self.cls_loss.alpha)
+        return None
+
+    def _override_targets(self, batch: Dict[str, Any], index: torch.Tensor, tgt: Dict[str, torch.Tensor]):
+        """Per-beam pseudo-label targets of the batch at the centre beams ``index [B, N]``: (cls, reg mask)."""
+        cls = torch.as_tensor(batch["cls_target"]).to(index.device).reshape(index.shape[0], -1)
+        cls = torch.gather(cls, 1, index).to(tgt["cls"].dtype)
+        if "reg_mask" in batch:
+            reg = torch.as_tensor(batch["reg_mask"]).to(index.device).reshape(index.shape[0], -1)
+            reg = torch.gather(reg.bool(), 1, index)
+        else:
+            reg = cls > 0
+        return cls, reg
+
+    def loss(self, batch: Dict[str, Any], terms: str = "all") -> Dict[str, torch.Tensor]:
+        if terms not in ("all", "main", "mixup"):
+            raise ValueError(f"loss terms must be 'all', 'main' or 'mixup', got {terms!r}")
         scans, angles = self._batch_inputs(batch)
         device = next(self.parameters()).device
         scans, angles = scans.to(device), angles.to(device)
@@ -143,21 +187,33 @@ class Laser2DDetector(nn.Module):
             index = self._crop_index(scans, angles, gt_centers)
         else:
             index = self.centre_index(angles).expand(scans.shape[0], -1)
-        out = self.forward_sequence(scans, angles, index)
         ranges = torch.gather(scans[:, -1], 1, index)
+        mix = self._mixup_cfg()
+        if terms == "mixup" and mix is None:
+            raise ValueError("loss(terms='mixup') needs cls_loss=dict(type='MixupClassification', ...)")
+        out = self.forward_sequence(scans, angles, index) if terms != "mixup" else None
         gt_boxes = None
         if self.net.box_head is not None and "gt_boxes_bev" in batch:
             gt_boxes = [torch.as_tensor(b).reshape(-1, 5)[:, 2:5] for b in batch["gt_boxes_bev"]]
         tgt = assign_targets(ranges, angles[index], gt_centers, self.max_range, gt_boxes=gt_boxes, **self.target_cfg)
-        valid, pos = tgt["cls"] >= 0, tgt["cls"] > 0
-        logits = out["cls_logits"]
-        loss_cls = F.binary_cross_entropy_with_logits(logits[valid], tgt["cls"][valid]) if valid.any() \
-            else logits.sum() * 0.0
-        npos = pos.sum().clamp(min=1)
+        pos = tgt["cls"] > 0
+        reg_on = pos
+        if "cls_target" in batch:
+            tgt["cls"], reg_on = self._override_targets(batch, index, tgt)
+            pos = tgt["cls"] > 0
+        losses: Dict[str, torch.Tensor] = {}
+        if mix is not None and terms != "main":
+            losses["loss_mixup"] = mix[0] * self.weights["cls"] * self._mixup_term(scans, angles, index, tgt["cls"], mix[1])
+        if terms == "mixup":
+            return losses
+        loss_cls = self._classification_loss(out["cls_logits"], tgt["cls"])
+        if mix is not None:
+            loss_cls = (1 - mix[0]) * loss_cls
         err = out["offsets"] - tgt["offsets"]
         err = err.abs() if self.reg_loss == "l1" else err.pow(2)
-        loss_reg = (err.sum(-1) * pos).sum() / npos
-        losses = dict(loss_cls=self.weights["cls"] * loss_cls, loss_reg=self.weights["reg"] * loss_reg,
+        loss_reg = (err.sum(-1) * reg_on).sum() / reg_on.sum().clamp(min=1)
+        npos = pos.sum().clamp(min=1)
+        losses.update(loss_cls=self.weights["cls"] * loss_cls, loss_reg=self.weights["reg"] * loss_reg,
                       num_pos=pos.sum().float().detach())
         if gt_boxes is not None:
             size = tgt["boxes"][..., :2].clamp(min=1e-3)
@@ -168,6 +224,20 @@ class Laser2DDetector(nn.Module):
             loss_box = ((e[..., :2].sum(-1) + self.weights["yaw"] * e[..., 2:].sum(-1)) * pos).sum() / npos
             losses["loss_box"] = self.weights["box"] * loss_box
         return losses
+
+    def _mixup_term(self, scans, angles, index, cls_target, alpha: float) -> torch.Tensor:
+        """Classification loss on cutouts mixed across the batch, targets mixed alike (eq. 5.2's l_mixup);
+        entries count where both mixed targets are labelled. A batch of one mixes with itself."""
+        lam = float(torch.distributions.Beta(alpha, alpha).sample())
+        perm = torch.randperm(scans.shape[0]).to(scans.device)
+        self._cutout_mix = (lam, perm)
+        try:
+            logits = self.forward_sequence(scans, angles, index)["cls_logits"]
+        finally:
+            self._cutout_mix = None
+        both = (cls_target >= 0) & (cls_target[perm] >= 0)
+        mixed = lam * cls_target + (1 - lam) * cls_target[perm]
+        return self._classification_loss(logits, torch.where(both, mixed, torch.full_like(mixed, -1.0)))
 
     def votes(self, out: Dict[str, torch.Tensor], ranges: torch.Tensor, angles: torch.Tensor):
         """Network outputs at centre beams (``ranges``/``angles [..., N]``) -> voted centres, scores."""
