@@ -96,3 +96,14 @@ def test_attention_at_the_end_of_the_sparse_encoder(attention):
     out.mean().backward()
     assert out.shape == (2, net.out_channels, 8, 8)
     assert net.middle_encoder.attention.layers[0].qkv.weight.grad.abs().sum() > 0
+
+
+def test_base_config_builds_the_centerpoint_layout():
+    from pathlib import Path
+    from lidar3d.config import Config
+
+    cfg = Config.fromfile(str(Path(__file__).resolve().parents[1] / "configs/_base_/models/second_voxelnet.py"))
+    net = build(cfg.voxelnet_backbone.to_dict(), BACKBONES)
+    assert net.grid_size == (1024, 1024, 40)
+    assert net.middle_encoder.out_shape == (128, 128, 2) and net.middle_encoder.out_channels == 256
+    assert net.out_channels == 512 and net.out_stride == 8
