@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from typing import Optional, Sequence, Union
 
-import torch
 from torch import nn
 
 from ...registry import ATTENTION, BACKBONES, build

@@ -1,7 +1,7 @@
 """SECOND-FPN neck: bring every backbone stage to one resolution and concatenate."""
 from __future__ import annotations
 
-from typing import List, Sequence
+from typing import Sequence
 
 import torch
 from torch import nn
