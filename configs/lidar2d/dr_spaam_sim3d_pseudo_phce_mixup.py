@@ -1,0 +1,4 @@
+# DR-SPAAM on synthetic pseudo-labels with PHCE (tau = 5) and mixup (w = 0.7, alpha = 0.2): table 5.5's last row.
+_base_ = './dr_spaam_sim3d_pseudo.py'
+model = dict(cls_loss=dict(type='MixupClassification', weight=0.7, alpha=0.2,
+                           base_loss=dict(type='PartiallyHuberizedBCE', tau=5.0)))
