@@ -13,7 +13,7 @@ The submanifold centre offset (identity pairs) is one dense matmul.
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
 and in/out swapped; the weight gradient is ``features[in_rows].T @ grad[out_rows]`` per offset.
 Only the input features and the weight are saved, so memory is linear in the number of voxels,
-and transient buffers are bounded by ``BUFFER_ELEMENTS``.
+and the reused scratch buffer is bounded by ``BUFFER_ELEMENTS``.
 """
 from __future__ import annotations
 
@@ -22,8 +22,9 @@ import torch.nn.functional as F
 
 from .kernel_map import KernelMap
 
-#: Pair rows x output channels held at once in the per-pair buffer (64 MiB of float32).
-BUFFER_ELEMENTS = 1 << 24
+#: Pair rows x output channels held at once in the per-pair buffer (128 MiB of float32; one group
+#: for ~100 k voxels x 32 channels, which measured faster than smaller groups).
+BUFFER_ELEMENTS = 1 << 25
 
 _workspace = {}
 
