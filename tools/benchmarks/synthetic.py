@@ -33,6 +33,8 @@ def add_arguments(p):
     p.add_argument("--drow-options", nargs="*", default=[], metavar="KEY=VALUE",
                    help="config overrides for the DROW run, e.g. model.channels=...")
     p.add_argument("--work-dir", default=os.path.join(REPO, "work_dirs/bench_synthetic_drow"))
+    p.add_argument("--splits", nargs="+", default=["val", "test"], help="splits to score both detectors on")
+    p.add_argument("--note", default="", help="free text appended to the docs section (e.g. checkpoint provenance)")
 
 
 def _speed():
@@ -100,8 +102,10 @@ def _quality(args):
     test_cfg.update(num_samples=args.eval_samples, num_scans=1)
     if test_cfg.get("type") != "Sim2DLaser" or test_cfg.get("preset", "drow") != "drow":
         raise SystemExit(f"{args.drow_config}: the quality bar needs a Sim2DLaser DROW-preset test set")
-    test = build(test_cfg, DATASETS)
-    test_samples = [test[i] for i in range(len(test))]
+    eval_sets = {}
+    for split in args.splits:
+        ds = build(dict(test_cfg, split=split), DATASETS)
+        eval_sets[split] = [ds[i] for i in range(len(ds))]
     tune = Sim2DLaser(**{k: v for k, v in test_cfg.items() if k not in ("type", "split", "num_samples")},
                       split="train", num_samples=args.tune_samples)
     tune_samples = [tune[i] for i in range(len(tune))]
@@ -112,9 +116,12 @@ def _quality(args):
         ap = _eval(JumpDistanceDetector(**params), tune_samples)[0]["AP_0.5"]
         if best is None or ap > best[0]:
             best = (ap, params)
-    jump_res, jump_dt = _eval(JumpDistanceDetector(**best[1]), test_samples)
-    rows = [dict(detector="jump-distance baseline", **{k: jump_res[k] for k in ("AP_0.3", "AP_0.5", "peak_F1_0.5")},
-                 ms_per_scan=1e3 * jump_dt, notes=f"tuned on {len(tune)} train frames: {best[1]}")]
+    rows = []
+    for split, samples in eval_sets.items():
+        res, dt = _eval(JumpDistanceDetector(**best[1]), samples)
+        rows.append(dict(detector="jump-distance baseline", split=split,
+                         **{k: res[k] for k in ("AP_0.3", "AP_0.5", "peak_F1_0.5")}, ms_per_scan=1e3 * dt,
+                         notes=f"tuned on {len(tune)} train frames: {best[1]}"))
 
     model_cfg = cfg["model"].to_dict() if hasattr(cfg["model"], "to_dict") else dict(cfg["model"])
     if args.drow_checkpoint:
@@ -133,11 +140,13 @@ def _quality(args):
         bs = cfg["train_dataloader"]["batch_size"]
         how = (f"trained here: {args.drow_iters} iterations x batch {bs} in {(time.perf_counter() - t0) / 60:.1f} min "
                f"({os.path.relpath(args.drow_config, REPO)})")
-    drow_res, drow_dt = _eval(model.cpu(), test_samples)
-    rows.append(dict(detector="DROW (T = 1)", **{k: drow_res[k] for k in ("AP_0.3", "AP_0.5", "peak_F1_0.5")},
-                     ms_per_scan=1e3 * drow_dt, notes=how))
-    n_gt = sum(len(s["gt_centers"]) for s in test_samples)
-    return rows, dict(test_frames=len(test_samples), test_persons=n_gt)
+    for split, samples in eval_sets.items():
+        res, dt = _eval(model.cpu(), samples)
+        rows.append(dict(detector="DROW (T = 1)", split=split, **{k: res[k] for k in ("AP_0.3", "AP_0.5", "peak_F1_0.5")},
+                         ms_per_scan=1e3 * dt, notes=how))
+    info = {f"{split}_frames": len(v) for split, v in eval_sets.items()}
+    info.update({f"{split}_persons": sum(len(x["gt_centers"]) for x in v) for split, v in eval_sets.items()})
+    return rows, info
 
 
 def run(args):
@@ -152,13 +161,17 @@ def run(args):
         rows, info = _quality(args)
         out["quality"] = rows
         out.update(info)
-        body += (f"### Quality bar: Sim2DLaser DROW preset, test split, {info['test_frames']} frames, "
-                 f"{info['test_persons']} visible persons\n\n"
-                 + markdown_table(rows, ["detector", "AP_0.3", "AP_0.5", "peak_F1_0.5", "ms_per_scan", "notes"]) + "\n")
+        sets = ", ".join(f"{sp}: {info[sp + '_frames']} frames, {info[sp + '_persons']} visible persons"
+                         for sp in args.splits)
+        body += (f"### Quality bar: Sim2DLaser DROW preset, AP at 0.3 / 0.5 m ({sets})\n\n"
+                 + markdown_table(rows, ["detector", "split", "AP_0.3", "AP_0.5", "peak_F1_0.5", "ms_per_scan", "notes"])
+                 + "\n")
+        if args.note:
+            body += args.note + "\n\n"
     if not args.no_write and body:
         cmd = "python tools/benchmark.py synthetic --part " + args.part
         if args.part != "speed":
-            cmd += (f" --eval-samples {args.eval_samples}"
+            cmd += (f" --eval-samples {args.eval_samples} --splits {' '.join(args.splits)}"
                     + (f" --drow-checkpoint {args.drow_checkpoint}" if args.drow_checkpoint else f" --drow-iters {args.drow_iters}")
                     + (" --drow-options " + " ".join(args.drow_options) if args.drow_options else ""))
         write_section(TITLE, body + "The machine was shared with other jobs while this ran; timings are indicative.\n", cmd)
