@@ -15,7 +15,6 @@ import itertools
 import os
 import time
 
-import numpy as np
 import torch
 
 from benchmarks.common import REPO, markdown_table, median_time, write_section
