@@ -1,7 +1,6 @@
 # DR-SPAAM (W = 11, alpha = 0.5) on DROW, thesis training setup: the last 10 scans per sample,
 # batch 8, Adam 1e-3 decayed exponentially to 1e-6 over 40 epochs.
-_base_ = ['./_base_/dr_spaam_model.py', './_base_/drow_data.py', './_base_/thesis_schedule.py',
-          '../_base_/default_runtime.py']
+_base_ = ['../_base_/default_runtime.py', './_base_/dr_spaam_model.py', './_base_/drow_data.py', './_base_/thesis_schedule.py']
 model = dict(window=11)
 train_dataloader = dict(dataset=dict(num_scans=10))
 val_dataloader = dict(dataset=dict(num_scans=10))

@@ -3,7 +3,7 @@
 # labels the 2D laser (thesis 5.3), PseudoLabelDataset turns the labels into per-beam targets (5.4.1:
 # positives < 0.4 m, negatives = background, regression < 0.8 m, >= 5 points). Plain BCE here; see the
 # _phce / _mixup / _phce_mixup variants for the robust losses (5.4.2). Evaluated against annotations.
-_base_ = ['./_base_/dr_spaam_model.py', '../_base_/default_runtime.py']
+_base_ = ['../_base_/default_runtime.py', './_base_/dr_spaam_model.py', '../_base_/default_runtime.py']
 model = dict(window=17, num_frames=5, grad_frames=3, train_crop=64, crop_person_prob=0.8, cls_loss=None)
 sim = dict(type='Sim3DLidar', preset='jrdb', classes=['pedestrian'], seq_len=50, label_every=2, num_scans=5)
 train_dataloader = dict(batch_size=4, num_workers=0, shuffle=True,
