@@ -153,3 +153,25 @@ def test_classes_subset_and_bad_config():
         Sim3DLidar(preset="velodyne")
     with pytest.raises(KeyError, match="beams"):
         Sim3DLidar(sensor=dict(beams=64))
+
+
+def test_visible_fraction_and_noisy_detector():
+    from lidar3d.datasets.synthetic.pinhole_camera import noisy_detector, visible_fraction
+    size = (400, 300)
+    boxes = np.array([[100, 100, 140, 200], [110, 100, 150, 200], [300, 50, 340, 150]], dtype=np.float64)
+    depth = np.array([5.0, 10.0, 7.0])
+    vis = visible_fraction(boxes, depth, np.ones(3, bool), size, cell=2)
+    assert vis[0] == pytest.approx(1.0) and vis[2] == pytest.approx(1.0)
+    assert vis[1] == pytest.approx(0.25, abs=0.06)          # 30 of its 40 px columns are behind box 0
+    rng = np.random.default_rng(0)
+    many = np.tile(np.array([[50, 50, 90, 200.0]]), (2000, 1))
+    out = noisy_detector(rng, many, np.ones(2000), size, miss_rate=0.1, jitter=0.05, false_per_image=3.0)
+    tp = out["source"] >= 0
+    assert abs(tp.sum() / 2000 - 0.9) < 0.03                  # misses at the configured rate
+    assert abs((~tp).sum() - 3.0) < 8                         # a handful of false boxes
+    err = out["boxes"][tp] - many[out["source"][tp]]
+    assert abs(err[:, 0].std() / 40 - 0.05) < 0.01            # corner jitter: 5 % of the width
+    assert (out["scores"][tp].mean() > out["scores"][~tp].mean()) or (~tp).sum() == 0
+    # occluded people are found less often
+    out = noisy_detector(np.random.default_rng(1), many, np.full(2000, 0.1), size, miss_rate=0.1)
+    assert (out["source"] >= 0).sum() / 2000 < 0.3
