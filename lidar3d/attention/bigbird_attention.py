@@ -26,29 +26,38 @@ from lidar3d.registry import ATTENTION
 from .canonical_order import canonical_order
 from .index_ops import transpose_table
 from .neighborhood_kernel import DEFAULT_CHUNK_ELEMENTS, neighborhood_attention
-from .partial_softmax import normalize_partial
+from .partial_softmax import merge_partials, normalize_partial
 
 
 class BigBirdTopology:
-    """``neighbors [N, K+g+r]`` (deduplicated, -1 = none), ``global_ids [G]`` and ``global_rows [G, n_max]``."""
+    """Neighbour tables of BigBird, each with its transpose (for gather-only backward passes).
 
-    def __init__(self, pos, batch, neighbors, global_ids, global_rows, neighbors_t=None, global_rows_t=None):
+    ``neighbors [N, K+r]``: local + random keys (deduplicated, global tokens removed, -1 = none);
+    ``global_ids [G]``: the global tokens of all samples; ``global_keys [N, g]``: each query's global
+    tokens as indices into ``global_ids``; ``global_rows [G, n_max]``: all tokens of a global token's
+    sample. Keys read by every query live in their own small table, so no transpose is ``N`` wide.
+    """
+
+    def __init__(self, pos, batch, neighbors, global_ids=None, global_keys=None, global_rows=None,
+                 transposes=None):
         self.positions = [pos]
         self.batch = batch
         self.neighbors = neighbors
         self.global_ids = global_ids
+        self.global_keys = global_keys
         self.global_rows = global_rows
-        n = pos.shape[0]
-        self.neighbors_t = transpose_table(neighbors, n) if neighbors_t is None else neighbors_t
-        if global_rows is not None and global_rows_t is None:
-            global_rows_t = transpose_table(global_rows, n)
-        self.global_rows_t = global_rows_t
+        if transposes is None:
+            n = pos.shape[0]
+            transposes = [transpose_table(neighbors, n)]
+            if global_ids is not None:
+                transposes += [transpose_table(global_keys, len(global_ids)), transpose_table(global_rows, n)]
+        self.transposes = transposes
 
     def to(self, device) -> "BigBirdTopology":
         move = lambda t: None if t is None else t.to(device)  # noqa: E731
         return BigBirdTopology(move(self.positions[0]), move(self.batch), move(self.neighbors),
-                               move(self.global_ids), move(self.global_rows), move(self.neighbors_t),
-                               move(self.global_rows_t))
+                               move(self.global_ids), move(self.global_keys), move(self.global_rows),
+                               [move(t) for t in self.transposes])
 
 
 def _dedupe_rows(idx: torch.Tensor) -> torch.Tensor:
@@ -88,6 +97,7 @@ class BigBirdAttention(nn.Module):
         pos, batch = tokens.pos.detach(), tokens.batch
         n, dev = len(tokens), pos.device
         parts = [self._local(tokens)]
+        global_keys = None
         num_samples = int(batch.max().item()) + 1 if n else 0
         counts = torch.bincount(batch, minlength=num_samples)
         starts = torch.cumsum(counts, 0) - counts
@@ -99,8 +109,8 @@ class BigBirdAttention(nn.Module):
             g_batch = batch[global_ids]
             slot = torch.arange(len(global_ids), device=dev) - (torch.cumsum(g_num, 0) - g_num)[g_batch]
             table = torch.full((num_samples, self.num_global), -1, dtype=torch.long, device=dev)
-            table[g_batch, slot] = global_ids
-            parts.append(table[batch])
+            table[g_batch, slot] = torch.arange(len(global_ids), device=dev)
+            global_keys = table[batch]                                                   # [N, g] into global_ids
             n_max = int(counts.max())
             col = torch.arange(n_max, device=dev)
             inside = col[None, :] < counts[g_batch][:, None]
@@ -114,16 +124,26 @@ class BigBirdAttention(nn.Module):
             nb = counts[batch].unsqueeze(1)
             offs = torch.minimum((u[rank] * nb).long(), nb - 1)
             parts.append(order[starts[batch].unsqueeze(1) + offs])
-        return BigBirdTopology(pos, batch, _dedupe_rows(torch.cat(parts, 1)), global_ids, global_rows)
+        neighbors = _dedupe_rows(torch.cat(parts, 1))
+        if global_ids is not None:
+            is_global = torch.zeros(n, dtype=torch.bool, device=dev)
+            is_global[global_ids] = True
+            neighbors = neighbors.masked_fill(is_global[neighbors.clamp(min=0)], -1)  # counted once, below
+        return BigBirdTopology(pos, batch, neighbors, global_ids, global_keys, global_rows)
 
     def forward(self, q, k, v, topology: BigBirdTopology, pos_embed, codes, dropout_p: float = 0.0):
         scale = 1.0 / math.sqrt(q.shape[-1])
         q2, k2 = pos_embed.apply(q, k, codes[0])
-        z = normalize_partial(neighborhood_attention(q2, k2, v, topology.neighbors, scale, dropout_p,
-                                                     self.chunk_elements, topology.neighbors_t))
-        if topology.global_ids is not None:
-            g = topology.global_ids
-            zg = normalize_partial(neighborhood_attention(q2[g], k2, v, topology.global_rows, scale, dropout_p,
-                                                          self.chunk_elements, topology.global_rows_t))
-            z = z.index_copy(0, g, zg)
-        return z.to(q.dtype)
+        t = topology.transposes
+        part = neighborhood_attention(q2, k2, v, topology.neighbors, scale, dropout_p, self.chunk_elements, t[0])
+        if topology.global_ids is None:
+            return normalize_partial(part).to(q.dtype)
+        g = topology.global_ids
+        # every query attends to the global tokens of its sample ...
+        part = merge_partials(part, neighborhood_attention(q2, k2[g], v[g], topology.global_keys, scale, dropout_p,
+                                                           self.chunk_elements, t[1]))
+        z = normalize_partial(part)
+        # ... and the global tokens attend to every token of their sample
+        zg = normalize_partial(neighborhood_attention(q2[g], k2, v, topology.global_rows, scale, dropout_p,
+                                                      self.chunk_elements, t[2]))
+        return z.index_copy(0, g, zg).to(q.dtype)
