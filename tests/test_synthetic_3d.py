@@ -175,3 +175,27 @@ def test_visible_fraction_and_noisy_detector():
     # occluded people are found less often
     out = noisy_detector(np.random.default_rng(1), many, np.full(2000, 0.1), size, miss_rate=0.1)
     assert (out["source"] >= 0).sum() / 2000 < 0.3
+
+
+def test_velocities_match_the_motion_between_frames():
+    ds = Sim3DLidar(preset="nuscenes", num_samples=4, seq_len=4, with_velocity=True, min_box_points=0,
+                    max_box_range=1e3)
+    a, b = ds[1], ds[2]
+    assert a["gt_boxes"].shape[1] == 9
+    ida, idb = a["meta"]["object_ids"], b["meta"]["object_ids"]
+    common = np.intersect1d(ida, idb)
+    ia, ib = np.searchsorted(ida, common), np.searchsorted(idb, common)
+    # positions are in each frame's ego frame: compare in the world frame
+    def world(s, i):
+        e = s["meta"]["ego_pose"].astype(np.float64)
+        c, sn = np.cos(e[2]), np.sin(e[2])
+        xy = s["gt_boxes"][i, :2].astype(np.float64)
+        return np.c_[c * xy[:, 0] - sn * xy[:, 1], sn * xy[:, 0] + c * xy[:, 1]] + e[:2]
+    disp = (world(b, ib) - world(a, ia)) / ds.dt
+    v = b["gt_boxes"][ib, 7:9]   # a walker's step from t-1 to t uses its speed and heading at t
+    e = b["meta"]["ego_pose"].astype(np.float64)
+    c, sn = np.cos(e[2]), np.sin(e[2])
+    v_world = np.c_[c * v[:, 0] - sn * v[:, 1], sn * v[:, 0] + c * v[:, 1]]
+    ok = np.linalg.norm(disp, axis=1) < 20  # skip cars that wrapped around the road's end
+    assert ok.sum() > 5 and (np.linalg.norm(v_world, axis=1) > 0.3).sum() > 3
+    np.testing.assert_allclose(v_world[ok], disp[ok], atol=0.05)

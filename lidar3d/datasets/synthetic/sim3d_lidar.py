@@ -12,7 +12,8 @@ ground (nuScenes-like: at the LiDAR, 1.84 m; JRDB-like: the robot base, assumed 
 
 - ``points [N, 4]`` (x, y, z, intensity in [0, 1]; ``with_ring=True`` adds the beam index),
   ``pts_semantic_mask [N]`` (``SEM_CLASSES``), ``pts_instance_mask [N]`` (index into ``gt_boxes``, -1);
-- ``gt_boxes [M, 7]`` (gravity centre, dx dy dz, yaw), ``gt_labels [M]`` (index into ``classes``),
+- ``gt_boxes [M, 7]`` (gravity centre, dx dy dz, yaw; ``[M, 9]`` with vx, vy when ``with_velocity``),
+  ``gt_labels [M]`` (index into ``classes``),
   ``meta['num_lidar_points'] [M]``;
 - 2D laser: ``scans [T, P]``, ``scan_angles [P]``, ``gt_centers [K, 2]`` (persons, laser frame = ego
   frame shifted down to the laser), ``meta['visible'] [K]`` (>= 5 laser points within 0.5 m),
@@ -88,7 +89,8 @@ class Sim3DLidar(BaseDataset):
         min_box_points: boxes with fewer LiDAR points are dropped; max_box_range: and farther ones (m).
         num_scans, scan_stride: 2D laser history; label_filter: 'in_fov' | 'visible' for ``gt_centers``.
         min_visible: camera boxes need this unoccluded fraction; image_detector: kwargs of
-            :func:`.pinhole_camera.noisy_detector`; with_ring: add the beam index as a feature.
+            :func:`.pinhole_camera.noisy_detector`; with_ring: add the beam index as a feature;
+            with_velocity: ``gt_boxes [M, 9]`` with (vx, vy) in m/s, like the nuScenes loader.
     """
 
     def __init__(self, preset: str = "jrdb", split: str = "train", num_samples: int = 200, seed: int = 0,
@@ -96,6 +98,7 @@ class Sim3DLidar(BaseDataset):
                  min_box_points: int = 1, max_box_range: Optional[float] = None, num_scans: int = 1,
                  scan_stride: int = 1, label_filter: str = "in_fov", min_visible: float = 0.2,
                  image_detector: Optional[Dict[str, Any]] = None, with_ring: bool = False,
+                 with_velocity: bool = False,
                  sensor: Optional[Dict[str, Any]] = None, cache_size: int = 64, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         split_code(split)
@@ -121,7 +124,7 @@ class Sim3DLidar(BaseDataset):
         self.min_box_points = int(min_box_points)
         self.max_box_range = float(max_box_range if max_box_range is not None else self.cfg["max_box_range"])
         self.num_scans, self.scan_stride, self.label_filter = int(num_scans), int(scan_stride), label_filter
-        self.min_visible, self.with_ring = float(min_visible), bool(with_ring)
+        self.min_visible, self.with_ring, self.with_velocity = float(min_visible), bool(with_ring), bool(with_velocity)
         self.detector_args = dict(image_detector or {})
         self.dt = 1.0 / self.cfg["rate_hz"]
         self.laser = laser2d_preset(self.cfg["laser"]["preset"])
@@ -187,13 +190,17 @@ class Sim3DLidar(BaseDataset):
             sphere_id=np.concatenate([oid(w.sphere_sem, none(len(w.spheres))), oid(SEM["pedestrian"], ped_i),
                                       oid(SEM["cyclist"], cyc_i)]))
         boxes = np.concatenate([car_box, ped_box, cyc_box]).reshape(-1, 7)
+        heading = lambda yaw_: np.stack([np.cos(yaw_), np.sin(yaw_)], -1)  # noqa: E731
+        ped_v = w.crowd.speeds[step].astype(np.float64)[:, None] * heading(w.crowd.headings[step].astype(np.float64))
+        velocities = np.concatenate([w.car_speed[:, None] * heading(car_yaw), ped_v,
+                                     w.cyc_speed[:, None] * heading(cyc_yaw)]).reshape(-1, 2)
         with_buildings = Primitives(np.concatenate([w.buildings, prims.boxes]),
                                     np.concatenate([oid(SEM["building"], none(len(w.buildings))), prims.box_id]),
                                     prims.cylinders, prims.cylinder_id, prims.spheres, prims.sphere_id)
         names = np.array(["car"] * nc + ["pedestrian"] * npd + ["cyclist"] * ny)
         return dict(prims=prims, prims_with_buildings=with_buildings, person_parts=(cyl_p, ped_torso, ped_head),
                     buildings=w.buildings, building_id=oid(SEM["building"], none(len(w.buildings))),
-                    boxes=boxes, names=names, person_slice=slice(nc, nc + npd), ego=w.ego[step])
+                    boxes=boxes, velocities=velocities, names=names, person_slice=slice(nc, nc + npd), ego=w.ego[step])
 
     def lidar_points(self, seq: int, step: int, obj: Dict[str, Any]):
         """World points [N, 3], semantic [N], object index [N] (-1), ring [N] and range [N] of all LiDARs."""
@@ -262,6 +269,8 @@ class Sim3DLidar(BaseDataset):
         boxes = boxes_w.copy()
         boxes[:, :3] = self.to_ego(boxes_w[:, :3], ego)
         boxes[:, 6] = np.angle(np.exp(1j * (boxes_w[:, 6] - ego[2])))
+        if self.with_velocity:  # absolute velocity (m/s) in the ego frame's axes, as the nuScenes loader gives it
+            boxes = np.concatenate([boxes, obj["velocities"] @ _rot(ego[2])], axis=1)
         n_pts = np.bincount(ins[ins >= 0], minlength=len(boxes))
         labelled = np.isin(obj["names"], self.CLASSES)
         keep = labelled & (n_pts >= self.min_box_points) & (np.hypot(boxes[:, 0], boxes[:, 1]) <= self.max_box_range)
@@ -284,7 +293,7 @@ class Sim3DLidar(BaseDataset):
         person_ids = np.arange(ps.start, ps.stop)
 
         # Camera: person boxes with occlusion by nearer objects, and the noisy detector.
-        occluders = np.concatenate([boxes, self._static_occluders(obj, ego)])
+        occluders = np.concatenate([boxes[:, :7], self._static_occluders(obj, ego)])
         corners = box_corners_3d(occluders)
         corners[ps] = self._person_part_corners(obj, ego)     # people: the tighter hull of their body parts
         cbox, cdepth, cok = image_boxes(corners, self.K, self.T_cam_from_lidar, self.image_size)
