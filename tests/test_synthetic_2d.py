@@ -135,3 +135,14 @@ def test_bad_config_raises_clear_errors(bad):
     with pytest.raises((ValueError, KeyError)) as err:
         Sim2DLaser(**bad)
     assert any(str(v) in str(err.value) for v in list(bad.values()) + list(bad.keys()))
+
+
+def test_sample_cache_returns_independent_copies():
+    ds = Sim2DLaser(num_samples=4, seq_len=4, cache_samples=True)
+    a = ds[1]
+    a["scans"][:] = -1.0                          # a transform editing in place
+    b = ds[1]
+    assert (b["scans"] > 0).all()
+    np.testing.assert_array_equal(b["scans"], Sim2DLaser(num_samples=4, seq_len=4)[1]["scans"])
+    with pytest.raises(IndexError):
+        ds[4]

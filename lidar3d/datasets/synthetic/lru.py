@@ -1,6 +1,9 @@
-"""A tiny least-recently-used cache for generated scenes and scans (per dataset instance / worker)."""
+"""Caches for generated worlds: an LRU for scenes and scans, and an optional whole-sample cache.
+
+Both live in the dataset instance, so every DataLoader worker has its own."""
 from __future__ import annotations
 
+import copy
 from collections import OrderedDict
 from typing import Any, Callable, Hashable
 
@@ -22,6 +25,28 @@ class LRUCache:
             if len(self._data) > self.capacity:
                 self._data.popitem(last=False)
         return value
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+
+class SampleCache:
+    """Optional memory cache of whole generated samples (before the pipeline), for multi-epoch runs.
+
+    Returns a deep copy every time, so transforms that edit arrays in place never change the cache.
+    ``enabled=False`` makes it a pass-through.
+    """
+
+    def __init__(self, enabled: bool):
+        self.enabled = bool(enabled)
+        self._data = {}
+
+    def get(self, index: int, make: Callable[[], Any]) -> Any:
+        if not self.enabled:
+            return make()
+        if index not in self._data:
+            self._data[index] = make()
+        return copy.deepcopy(self._data[index])
 
     def __len__(self) -> int:
         return len(self._data)

@@ -24,7 +24,7 @@ from ..base import BaseDataset
 from .crowd import simulate_crowd, simulate_robot
 from .indoor_layout import make_indoor_layout
 from .laser2d_presets import beam_angles, laser2d_preset
-from .lru import LRUCache
+from .lru import LRUCache, SampleCache
 from .raycast2d import cast_rays_2d
 from .scan_noise import apply_scan_noise
 from .seeding import scene_rng, split_code
@@ -52,6 +52,7 @@ class Sim2DLaser(BaseDataset):
         no_return_value: range written for no-return beams (default: ``max_range``).
         cache_size: simulated sequences kept in memory (about 60 kB each; 8x as many scans are kept).
             With shuffled training every sequence is revisited, so keep it >= the number of sequences.
+        cache_samples: keep every generated sample in memory (returned as copies).
     """
 
     CLASSES = ("person",)
@@ -63,8 +64,9 @@ class Sim2DLaser(BaseDataset):
                  groups: Tuple[int, int] = (0, 2), robot_moving_prob: float = 0.5,
                  layout_kinds: Optional[Sequence[str]] = None, sensor: Optional[Dict[str, Any]] = None,
                  no_return_value: Optional[float] = None, cache_size: int = 256,
-                 pipeline=None, test_mode: bool = False):
+                 cache_samples: bool = False, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
+        self._sample_cache = SampleCache(cache_samples)
         split_code(split)
         if label_filter not in LABEL_FILTERS:
             raise ValueError(f"Sim2DLaser: label_filter must be one of {LABEL_FILTERS}, got {label_filter!r}")
@@ -147,6 +149,9 @@ class Sim2DLaser(BaseDataset):
 
     # ---------------------------------------------------------------- samples
     def get_sample(self, index: int) -> Dict[str, Any]:
+        return self._sample_cache.get(int(index), lambda: self._generate(int(index)))
+
+    def _generate(self, index: int) -> Dict[str, Any]:
         seq, frame = self.locate(index)
         step = HISTORY_STEPS + frame
         steps = np.maximum(step - self.scan_stride * np.arange(self.num_scans)[::-1], 0)

@@ -34,7 +34,7 @@ from ...registry import DATASETS
 from ..base import BaseDataset
 from .articulated import car_primitives, cyclist_primitives, person_primitives
 from .laser2d_presets import beam_angles, laser2d_preset
-from .lru import LRUCache
+from .lru import LRUCache, SampleCache
 from .outdoor_scene import SEM, SEM_CLASSES, make_outdoor_world
 from .pinhole_camera import box_corners_3d, image_boxes, make_extrinsics, make_intrinsics, noisy_detector, \
     visible_fraction
@@ -91,6 +91,7 @@ class Sim3DLidar(BaseDataset):
         min_visible: camera boxes need this unoccluded fraction; image_detector: kwargs of
             :func:`.pinhole_camera.noisy_detector`; with_ring: add the beam index as a feature;
             with_velocity: ``gt_boxes [M, 9]`` with (vx, vy) in m/s, like the nuScenes loader.
+        cache_size: simulated sequences kept; cache_samples: keep every generated sample in memory.
     """
 
     def __init__(self, preset: str = "jrdb", split: str = "train", num_samples: int = 200, seed: int = 0,
@@ -99,8 +100,10 @@ class Sim3DLidar(BaseDataset):
                  scan_stride: int = 1, label_filter: str = "in_fov", min_visible: float = 0.2,
                  image_detector: Optional[Dict[str, Any]] = None, with_ring: bool = False,
                  with_velocity: bool = False,
-                 sensor: Optional[Dict[str, Any]] = None, cache_size: int = 64, pipeline=None, test_mode: bool = False):
+                 sensor: Optional[Dict[str, Any]] = None, cache_size: int = 64, cache_samples: bool = False,
+                 pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
+        self._sample_cache = SampleCache(cache_samples)
         split_code(split)
         self.preset_name = preset
         self.cfg = lidar3d_preset(preset)
@@ -253,6 +256,9 @@ class Sim3DLidar(BaseDataset):
 
     # ------------------------------------------------------------------------------- samples
     def get_sample(self, index: int) -> Dict[str, Any]:
+        return self._sample_cache.get(int(index), lambda: self._generate(int(index)))
+
+    def _generate(self, index: int) -> Dict[str, Any]:
         seq, frame = self.locate(index)
         step = HISTORY_STEPS + frame
         obj = self.objects(seq, step)

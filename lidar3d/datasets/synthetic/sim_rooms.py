@@ -24,6 +24,7 @@ import numpy as np
 
 from ...registry import DATASETS
 from ..base import BaseDataset
+from .lru import SampleCache
 from .room_furniture import FURNITURE, chair
 from .seeding import scene_rng, split_code
 from .surface_sampling import box_faces, points_in_aabbs, sample_faces
@@ -364,7 +365,8 @@ class SimRooms(BaseDataset):
         split: 'train' | 'val' | 'test' (disjoint scene seeds); num_samples: number of rooms.
         num_points: points per room (fewer only if the surfaces are tiny); room_types: subset of
             ``ROOM_TYPES`` (default all); color_scale: multiply colours (255 for uint8-like values);
-            min_box_points: boxes of instances with fewer sampled points are dropped.
+            min_box_points: boxes of instances with fewer sampled points are dropped;
+            cache_samples: keep every generated room in memory (returned as copies).
     """
 
     CLASSES = DET_CLASSES          # label space of gt_labels, as in the ScanNet loader
@@ -373,8 +375,9 @@ class SimRooms(BaseDataset):
 
     def __init__(self, split: str = "train", num_samples: int = 200, seed: int = 0, num_points: int = 40000,
                  room_types: Optional[Sequence[str]] = None, color_scale: float = 1.0, noise: float = 0.005,
-                 min_box_points: int = 5, pipeline=None, test_mode: bool = False):
+                 min_box_points: int = 5, cache_samples: bool = False, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
+        self._sample_cache = SampleCache(cache_samples)
         split_code(split)
         if num_samples < 1 or num_points < 100:
             raise ValueError(f"SimRooms: need num_samples >= 1 and num_points >= 100, got {num_samples}, {num_points}")
@@ -393,6 +396,9 @@ class SimRooms(BaseDataset):
         return self.num_samples
 
     def get_sample(self, index: int) -> Dict[str, Any]:
+        return self._sample_cache.get(int(index), lambda: self._generate(int(index)))
+
+    def _generate(self, index: int) -> Dict[str, Any]:
         if not 0 <= index < self.num_samples:
             raise IndexError(f"SimRooms index {index} out of range [0, {self.num_samples})")
         rng = scene_rng(self.seed, self.split, index)
