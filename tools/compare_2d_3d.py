@@ -10,7 +10,7 @@ The study config names the two detectors (``laser_detector`` / ``lidar_detector`
 config file or ``model=`` a model dict, and ``checkpoint=``), the evaluation ``dataset`` (its samples
 need points, a 2D-laser history, person boxes), ``box_height`` (``dict(cz=, dz=)``, or
 ``dict(dataset=..., num_frames=N)`` to average the training boxes, thesis 6.2), ``fusion`` (LateFusion
-arguments) and ``study`` (radii, distance_bins, crowd_bins).
+arguments), ``max_range`` (m, detections beyond it dropped) and ``study`` (radii, distance_bins, crowd_bins).
 """
 import argparse
 import json
@@ -83,7 +83,7 @@ def main(argv=None):
         n = min(int(bh.get("num_frames", 20)), len(src))
         bh = mean_box_height([src[i]["gt_boxes"] for i in range(n)])
     n = len(dataset) if args.max_frames is None else min(args.max_frames, len(dataset))
-    frames = collect_frames(dataset, laser, lidar, bh, indices=range(n), device=device)
+    frames = collect_frames(dataset, laser, lidar, bh, indices=range(n), device=device, max_range=cfg.get("max_range"))
     add_fusion(frames, LateFusion(**_plain(cfg.get("fusion") or {})))
     names = dict(laser="DR-SPAAM", lidar="CenterPoint", fusion="Late fusion")
     names.update(dict(cfg.get("names") or {}))

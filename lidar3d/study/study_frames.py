@@ -62,8 +62,10 @@ def _timed(fn, batch, device) -> tuple:
 
 
 def collect_frames(dataset, laser_model, lidar_model, box_height: Dict[str, float], person_label: int = 0,
-                   indices=None, device: Optional[str] = None) -> List[Dict[str, Any]]:
-    """Frame records (module docstring) for ``indices`` of ``dataset`` (all by default)."""
+                   indices=None, device: Optional[str] = None, max_range: Optional[float] = None
+                   ) -> List[Dict[str, Any]]:
+    """Frame records (module docstring) for ``indices`` of ``dataset`` (all by default). With
+    ``max_range`` (m) both detectors' detections beyond it are dropped (match the GT's labelled range)."""
     dev = torch.device(device) if device else next(lidar_model.parameters()).device
     laser_model.eval().to(dev)
     lidar_model.eval().to(dev)
@@ -89,6 +91,11 @@ def collect_frames(dataset, laser_model, lidar_model, box_height: Dict[str, floa
         keep = labels == person_label
         lidar = dict(boxes=boxes[keep, :7].astype(np.float64), centers=boxes[keep, :2].astype(np.float64),
                      scores=_np(cp["scores_3d"]).reshape(-1)[keep].astype(np.float64))
+        if max_range is not None:
+            for det in (laser, lidar):
+                near = np.hypot(det["centers"][:, 0], det["centers"][:, 1]) <= max_range
+                for k in det:
+                    det[k] = det[k][near]
         frames.append(dict(gt=gt, n3d=n3d, n2d=n2d, laser=laser, lidar=lidar, time_laser=t_laser,
                            time_lidar=t_lidar, frame_id=str(meta.get("frame_id", i))))
     return frames
