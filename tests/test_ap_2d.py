@@ -51,6 +51,9 @@ def test_known_curve_values():
     assert s["ap"] == pytest.approx(1 / 3 + (2 / 3) * (1 / 3))
     assert s["peak_f1"] == pytest.approx(2 / 3)
     assert s["eer"] == pytest.approx(2 / 3)
+    # Leading false positives (precision = recall = 0) are not an equal-error point.
+    p, r, _ = pr_curve(np.array([0.9, 0.8, 0.7, 0.6]), np.array([False, True, True, False]), 2)
+    assert summarize(p, r)["eer"] == pytest.approx(0.5)   # precision = recall = 1/2 after the first TP
 
 
 def test_empty_frames_and_missing_keys():

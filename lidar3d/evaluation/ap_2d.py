@@ -76,7 +76,13 @@ def summarize(precision: np.ndarray, recall: np.ndarray) -> Dict[str, float]:
     if precision.size == 0:
         return dict(ap=0.0, peak_f1=0.0, eer=0.0)
     f1 = 2 * precision * recall / np.maximum(precision + recall, 1e-12)
-    i = int(np.argmin(np.abs(precision - recall)))
+    # EER: where precision (falling) meets recall (rising) as the threshold drops; points where both
+    # are 0 (leading false positives) do not count. No crossing: the closest approach.
+    live = (precision + recall) > 0
+    if not live.any():
+        return dict(ap=0.0, peak_f1=0.0, eer=0.0)
+    crossed = np.flatnonzero(live & (precision <= recall))
+    i = int(crossed[0]) if crossed.size else int(np.flatnonzero(live)[np.argmin(np.abs(precision - recall)[live])])
     return dict(ap=voc_ap(recall, precision), peak_f1=float(f1.max()), eer=float(0.5 * (precision[i] + recall[i])))
 
 
