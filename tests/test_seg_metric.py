@@ -27,7 +27,7 @@ def test_metric_splits_batch_and_sums_over_samples():
     # floor: tp 1, fp 1 -> 0.5 ; wall: tp 2, fn 1 -> 2/3 ; chair: never in gt nor pred (ignored point) -> nan
     assert out["IoU/floor"] == pytest.approx(0.5)
     assert out["IoU/wall"] == pytest.approx(2 / 3)
-    assert np.isnan(out["IoU/chair"])
+    assert "IoU/chair" not in out
     assert out["mIoU"] == pytest.approx((0.5 + 2 / 3) / 2)
     assert out["acc"] == pytest.approx(3 / 4)
     assert metric.results == []

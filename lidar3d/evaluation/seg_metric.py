@@ -3,7 +3,8 @@
 Each sample is reduced to a ``[K, K]`` confusion matrix (rows: ground truth, columns: prediction),
 which is small and picklable, so results from several processes simply add up. Points whose ground
 truth is the ignore index (-1) do not count. A class that appears neither in the ground truth nor in
-the predictions of the whole evaluation set has no IoU and is left out of the mean.
+the predictions of the whole evaluation set has no IoU: it is left out of the mean and of the
+returned dict (``table()`` shows it as ``-``).
 """
 from __future__ import annotations
 
@@ -107,7 +108,8 @@ class SegMetric(BaseMetric):
         out = {"mIoU": float(np.nanmean(iou)) if np.isfinite(iou).any() else 0.0,
                "acc": float(np.trace(conf) / total) if total else 0.0}
         for name, v in zip(self.classes, iou):
-            out[f"IoU/{name}"] = float(v)
+            if np.isfinite(v):  # absent classes have no IoU; leaving them out keeps logs valid JSON
+                out[f"IoU/{name}"] = float(v)
         return out
 
     def table(self, metrics: Dict[str, float]) -> str:
