@@ -60,12 +60,15 @@ class GlobalHierarchicalAttention(nn.Module):
         """``q, k, v [N, H, d]`` -> attention output ``[N, H, d]`` (input dtype)."""
         n, h, d = q.shape
         scale = 1.0 / math.sqrt(d)
-        qkv = [torch.stack([q, k, v], 1)]                                 # [N_0, 3, H, d]
-        for lvl in range(len(topology) - 1):
-            qkv.append(topology.coarsen(qkv[-1], lvl))
+        qkv = [(q, k, v)]
+        if len(topology) > 1:
+            stacked = torch.stack([q, k, v], 1)                           # [N_0, 3, H, d]: coarsen once
+            for lvl in range(len(topology) - 1):
+                stacked = topology.coarsen(stacked, lvl)
+                qkv.append(stacked.unbind(1))
         partial = None
         for lvl in reversed(range(len(topology))):
-            ql, kl, vl = qkv[lvl].unbind(1)
+            ql, kl, vl = qkv[lvl]
             q2, k2 = pos_embed.apply(ql, kl, codes[lvl])
             level = topology.levels[lvl]
             local = neighborhood_attention(q2, k2, vl, level.neighbors, scale, dropout_p, self.chunk_elements,

@@ -84,8 +84,7 @@ class Tokens:
     @classmethod
     def from_points(cls, xyz: torch.Tensor, feats: torch.Tensor, batch: Optional[torch.Tensor] = None) -> "Tokens":
         """Point tokens from coordinates ``xyz [N, 3]`` (metres), ``feats [N, C]``, ``batch [N]``."""
-        return cls(feats, xyz.to(feats.dtype) if xyz.dtype != feats.dtype and feats.dtype.is_floating_point
-                   else xyz, batch, None, 1)
+        return cls(feats, xyz, batch, None, 1)
 
     @classmethod
     def from_sparse(cls, st, voxel_size: Union[float, Sequence[float]], origin: Union[float, Sequence[float]] = 0.0

@@ -37,6 +37,7 @@ def add_arguments(parser):
     parser.add_argument("--time-max-n", type=int, default=None,
                         help="time only N up to this (default: all on CUDA, 16000 on CPU)")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--warmup", type=int, default=1, help="untimed runs before timing")
     parser.add_argument("--full-limit-gb", type=float, default=8.0)
     parser.add_argument("--figure", default="docs/img/attention_memory.png")
 
@@ -84,13 +85,14 @@ def _full_bytes_estimate(args, n) -> float:
     return 4.0 * args.heads * n * n * args.layers
 
 
-def _time_step(block, tokens, device, repeat):
+def _time_step(block, tokens, device, repeat, warmup=1):
     def step():
         out = block(tokens)
         out.feats.sum().backward()
         block.zero_grad(set_to_none=True)
 
-    step()  # warm-up
+    for _ in range(warmup):
+        step()
     walls, cpus = [], []
     for _ in range(repeat):
         if device.type == "cuda":
@@ -163,7 +165,7 @@ def run(args):
                 if device.type == "cuda":
                     torch.cuda.reset_peak_memory_stats()
                     base = torch.cuda.memory_allocated()
-                row["time_s"], row["cpu_s"] = _time_step(block, tokens, device, args.repeat)
+                row["time_s"], row["cpu_s"] = _time_step(block, tokens, device, args.repeat, args.warmup)
                 if device.type == "cuda":
                     row["cuda_peak_MB"] = (torch.cuda.max_memory_allocated() - base) / 2 ** 20
             rows.append(row)
@@ -211,4 +213,6 @@ def _argv(args) -> str:
         parts.append(f"--threads {args.threads}")
     if args.repeat != 3:
         parts.append(f"--repeat {args.repeat}")
+    if args.warmup != 1:
+        parts.append(f"--warmup {args.warmup}")
     return " ".join(parts)
