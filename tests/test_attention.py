@@ -430,3 +430,10 @@ def test_clear_errors():
         make_block("GHA")(tok.replace(torch.zeros(5, 3, dtype=torch.float64)))
     empty = Tokens(torch.zeros(0, 16, dtype=torch.float64), torch.zeros(0, 3, dtype=torch.float64))
     assert len(make_block("GHA")(empty)) == 0
+
+
+def test_full_sdpa_path_equals_explicit_softmax():
+    tok = point_tokens([20, 9])
+    explicit = make_block("Full")(tok).feats
+    fused = make_block(dict(type="Full", use_sdpa=True))(tok).feats
+    torch.testing.assert_close(fused, explicit, atol=1e-10, rtol=0)
