@@ -117,3 +117,24 @@ def test_missing_indice_key_and_bad_channels():
         SubMConv3d(5, 3)(x)
     with pytest.raises(ValueError, match="odd"):
         SubMConv3d(3, 3, 2)
+
+
+def test_many_destination_chunks_give_the_same_result(monkeypatch):
+    """Force chunks of 256 pairs (hundreds of chunks) and compare with the single-chunk result."""
+    import lidar3d.sparse.conv_function as conv_function
+
+    def run():
+        torch.manual_seed(5)
+        x = _sparse_input(batch=2, c_in=3, density=0.5, seed=5, shape=(9, 8, 7))
+        feats = x.features.clone().requires_grad_()
+        layers = [SubMConv3d(3, 4, 3, bias=True), SparseConv3d(4, 4, 3, stride=2, padding=1, indice_key="s"),
+                  SparseInverseConv3d(4, 2, 3, indice_key="s")]
+        y = layers[0](x.replace_feature(feats))
+        z = layers[2](layers[1](y))
+        (z.features.sum() + (y.features ** 2).sum()).backward()
+        return [z.features.detach(), feats.grad] + [l.weight.grad for l in layers]
+
+    reference = run()
+    monkeypatch.setattr(conv_function, "BUFFER_ELEMENTS", 4)
+    for a, b in zip(run(), reference):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)

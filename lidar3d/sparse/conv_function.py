@@ -4,10 +4,12 @@ For every kernel offset ``k`` with pairs ``(in_rows, out_rows)``::
 
     out[out_rows] += features[in_rows] @ weight[k]
 
-Offsets are processed in groups: each offset's gathered GEMM writes into a slice of one
-contiguous per-pair buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed
-destination-sorted order adds the buffer rows into the output rows. On CPU this reduction is
-about 4x faster than ``index_add_`` (measured in docs/sparse.md); it runs unchanged on CUDA.
+Destination rows are processed in chunks of at most ~``BUFFER_ELEMENTS / C_out`` pairs: for
+every offset, the pairs whose destination falls in the chunk (a contiguous range, since pairs are
+kept sorted by destination within each offset) are gathered and multiplied into one small
+cache-resident buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
+sorted order adds the buffer rows into the chunk's output rows. No scatter (``index_add_`` was
+about 4x slower on CPU for the reduction) and no full-size partial outputs; it runs unchanged on CUDA.
 The submanifold centre offset (identity pairs) is one dense matmul.
 
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
@@ -22,9 +24,9 @@ import torch.nn.functional as F
 
 from .kernel_map import KernelMap
 
-#: Pair rows x output channels held at once in the per-pair buffer (128 MiB of float32; one group
-#: for ~100 k voxels x 32 channels, which measured faster than smaller groups).
-BUFFER_ELEMENTS = 1 << 25
+#: Pair rows x output channels of one destination chunk's buffer (8 MiB of float32, cache-sized;
+#: 2**20..2**22 measured best for 20k-300k voxels, 32-64 channels).
+BUFFER_ELEMENTS = 1 << 21
 
 _workspace = {}
 
@@ -54,32 +56,27 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     """
     c_out = weight.shape[2]
     n_dst = kmap.n_in if transposed else kmap.n_out
-    src_all = kmap.out_idx if transposed else kmap.in_idx
-    dst_all = kmap.in_idx if transposed else kmap.out_idx
     grad_w = None
     if grad_weight_from is not None:
         # weight [K, C_a, C_b] here is the layer weight transposed; its gradient is [K, C_b, C_a]
         grad_w = features.new_zeros((weight.shape[0], c_out, weight.shape[1]))
-    out = None
     if kmap.identity_offset is not None:
         out = features.mm(weight[kmap.identity_offset])
         if grad_w is not None:
             torch.mm(grad_weight_from.t(), features, out=grad_w[kmap.identity_offset])
-    budget = max(1 << 12, BUFFER_ELEMENTS // max(1, c_out))
-    for k0, k1, order, offsets in kmap.reduce_groups(transposed, budget):
-        base = kmap.ptr[k0]
-        buf = _buffer(features, kmap.ptr[k1] - base, c_out)
-        for k in range(k0, k1):
-            a, b = kmap.ptr[k], kmap.ptr[k + 1]
-            if a < b:
-                gathered = features.index_select(0, src_all[a:b])
-                torch.mm(gathered, weight[k], out=buf[a - base:b - base])
-                if grad_w is not None:
-                    torch.mm(grad_weight_from.index_select(0, dst_all[a:b]).t(), gathered, out=grad_w[k])
-        part = F.embedding_bag(order, buf, offsets, mode="sum")
-        out = part if out is None else out.add_(part)
-    if out is None:
+    else:
         out = features.new_zeros((n_dst, c_out))
+    budget = max(256, BUFFER_ELEMENTS // max(1, c_out))
+    src, chunks = kmap.dst_chunks(transposed, budget)
+    dst = kmap.directed_pairs(transposed)[1] if grad_w is not None else None
+    for r0, r1, n_pairs, segments, order, offsets in chunks:
+        buf = _buffer(features, n_pairs, c_out)
+        for k, a, b, start in segments:
+            gathered = features.index_select(0, src[a:b])
+            torch.mm(gathered, weight[k], out=buf[start:start + b - a])
+            if grad_w is not None:
+                grad_w[k].addmm_(grad_weight_from.index_select(0, dst[a:b]).t(), gathered)
+        out[r0:r1] += F.embedding_bag(order, buf, offsets, mode="sum")
     return out if grad_w is None else (out, grad_w)
 
 

@@ -31,7 +31,8 @@ class KernelMap:
             maps only; built lazily for strided maps by :meth:`out_table`).
     """
 
-    def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, identity_offset=None, table=None):
+    def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, identity_offset=None, table=None,
+                 sorted_by: str = "out"):
         self.in_idx = in_idx
         self.out_idx = out_idx
         self.ptr = list(ptr)
@@ -40,6 +41,7 @@ class KernelMap:
         self.kernel_volume = int(kernel_volume)
         self.identity_offset = identity_offset
         self.table = table
+        self.sorted_by = sorted_by  # which row index ascends within each offset's pairs
         self._groups = {}
 
     def __repr__(self) -> str:
@@ -51,57 +53,87 @@ class KernelMap:
         a, b = self.ptr[k], self.ptr[k + 1]
         return self.in_idx[a:b], self.out_idx[a:b]
 
-    def reduce_groups(self, transposed: bool, budget_pairs: int):
-        """Offset groups ``[(k0, k1, order, offsets)]`` of at most ~``budget_pairs`` pairs each.
-
-        ``order`` lists the group's pair positions sorted by destination row (output row, or input
-        row when ``transposed``) and ``offsets [n_dst]`` where each row's run starts, so that
-        ``F.embedding_bag(order, buf, offsets, mode='sum')`` adds per-pair rows ``buf`` into their
-        destination rows. Built once per (direction, budget) by a counting sort and cached.
-        """
-        key = (transposed, budget_pairs)
+    def directed_pairs(self, transposed: bool) -> Tuple[torch.Tensor, torch.Tensor, list]:
+        """``(src, dst, ptr)`` pairs for data flowing input->output (or output->input when
+        ``transposed``), grouped by offset with ``dst`` ascending within each offset."""
+        key = ("pairs", transposed)
         if key not in self._groups:
-            groups = []
-            K = self.kernel_volume
-            k0 = 0
-            while k0 < K:
-                k1 = k0 + 1
-                while k1 < K and self.ptr[k1 + 1] - self.ptr[k0] <= budget_pairs:
-                    k1 += 1
-                if self.ptr[k1] > self.ptr[k0]:
-                    groups.append((k0, k1) + self._counting_sort(k0, k1, transposed))
-                k0 = k1
-            self._groups[key] = groups
+            src, dst = (self.out_idx, self.in_idx) if transposed else (self.in_idx, self.out_idx)
+            want = "in" if transposed else "out"
+            ptr = self.ptr
+            if self.sorted_by != want:
+                K = self.kernel_volume
+                if self.identity_offset is not None and transposed:
+                    # submanifold: offset k run backwards has the pairs of the mirror K - 1 - k,
+                    # which are stored with (their) output rows ascending
+                    parts = [slice(self.ptr[K - 1 - k], self.ptr[K - k]) for k in range(K)]
+                    src = torch.cat([self.in_idx[p] for p in parts])
+                    dst = torch.cat([self.out_idx[p] for p in parts])
+                    ptr = [0]
+                    for p in parts:
+                        ptr.append(ptr[-1] + p.stop - p.start)
+                else:
+                    n_dst = self.n_in if transposed else self.n_out
+                    k_ids = _offset_ids(self.ptr, dst.device)
+                    perm = torch.argsort(k_ids * n_dst + dst)
+                    src, dst = src[perm], dst[perm]
+            self._groups[key] = (src, dst, list(ptr))
         return self._groups[key]
 
-    def _counting_sort(self, k0: int, k1: int, transposed: bool):
-        # Within one offset a destination row occurs at most once, so a pair's rank among the pairs
-        # of its destination is the number of earlier offsets that also reach that destination.
-        device = self.in_idx.device
+    def dst_chunks(self, transposed: bool, budget_pairs: int):
+        """Chunks of destination rows with at most ~``budget_pairs`` pairs each, for the conv.
+
+        Returns ``(src, chunks)``; each chunk is ``(r0, r1, n_pairs, segments, order, offsets)``:
+        ``segments`` lists ``(k, a, b, start)`` — pairs ``[a, b)`` of offset ``k`` (indices into
+        ``src``) whose products go to buffer rows ``start + [0, b - a)`` — and
+        ``F.embedding_bag(order, buf, offsets, mode='sum')`` sums the buffer rows into the chunk's
+        destination rows ``r0..r1``. A destination occurs at most once per offset, so its pairs are
+        ordered by a counting sort (rank = earlier offsets reaching it). Built once and cached.
+        """
+        key = ("chunks", transposed, budget_pairs)
+        if key in self._groups:
+            return self._groups[key]
+        src, dst, ptr = self.directed_pairs(transposed)
+        device = dst.device
+        K = self.kernel_volume
         n_dst = self.n_in if transposed else self.n_out
-        a, b = self.ptr[k0], self.ptr[k1]
-        dst = (self.in_idx if transposed else self.out_idx)[a:b]
-        counts = torch.tensor([self.ptr[k + 1] - self.ptr[k] for k in range(k0, k1)], device=device)
-        k_local = torch.repeat_interleave(torch.arange(k1 - k0, device=device), counts)
-        flat = k_local * n_dst + dst
-        if self.table is not None and self.identity_offset is not None:
-            # submanifold: the neighbour table already says which (offset, row) pairs exist; the
-            # transposed direction of offset k is the table row of the mirrored offset K - 1 - k
-            K = self.kernel_volume
-            t = self.table.t()
-            hits = (t[K - k1:K - k0].flip(0) if transposed else t[k0:k1]) >= 0
-            if self.identity_offset in range(k0, k1):
-                hits[self.identity_offset - k0] = False
-        else:
-            hits = torch.zeros((k1 - k0) * n_dst, dtype=torch.bool, device=device)
-            hits[flat] = True
-            hits = hits.view(k1 - k0, n_dst)
-        rank = (torch.cumsum(hits, 0, dtype=torch.int32) - 1).view(-1)[flat]
-        per_row = hits.sum(0)
-        offsets = torch.cumsum(per_row, 0) - per_row
+        P = dst.numel()
+        if P == 0:
+            self._groups[key] = (src, [])
+            return self._groups[key]
+        per_row = torch.bincount(dst, minlength=n_dst)
+        row_start = torch.cumsum(per_row, 0) - per_row            # pairs with a smaller destination
+        n_chunks = -(-P // budget_pairs)
+        cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
+        edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n_dst)]))
+        C = edges.numel() - 1
+        # per offset and chunk: the pair range [a, b) (dst ascends within an offset)
+        bounds = torch.stack([torch.searchsorted(dst[ptr[k]:ptr[k + 1]], edges) + ptr[k] for k in range(K)])
+        seg_len = bounds[:, 1:] - bounds[:, :-1]                   # [K, C]
+        chunk_pairs = seg_len.sum(0)
+        base = torch.cumsum(chunk_pairs, 0) - chunk_pairs          # chunk start in the global layout
+        seg_start = torch.cumsum(seg_len, 0) - seg_len             # segment start inside its chunk
+        k_of = _offset_ids(ptr, device)
+        c_of = torch.bucketize(dst, edges[1:], right=True)
+        pos = base[c_of] + seg_start[k_of, c_of] + torch.arange(P, device=device) - bounds[k_of, c_of]
+        hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
+        flat = k_of * n_dst + dst
+        hits[flat] = True
+        rank = (torch.cumsum(hits.view(K, n_dst), 0, dtype=torch.int32) - 1).view(-1)[flat]
         order = torch.empty_like(dst)
-        order[offsets[dst] + rank.long()] = torch.arange(b - a, device=device)
-        return order, offsets
+        order[row_start[dst] + rank.long()] = pos
+        edges_l, bounds_l = edges.tolist(), bounds.tolist()
+        base_l, pairs_l, start_l = base.tolist(), chunk_pairs.tolist(), seg_start.tolist()
+        chunks = []
+        for c in range(C):
+            if pairs_l[c] == 0:
+                continue
+            r0, r1, b0 = edges_l[c], edges_l[c + 1], base_l[c]
+            segments = [(k, bounds_l[k][c], bounds_l[k][c + 1], start_l[k][c]) for k in range(K)
+                        if bounds_l[k][c + 1] > bounds_l[k][c]]
+            chunks.append((r0, r1, pairs_l[c], segments, order[b0:b0 + pairs_l[c]] - b0, row_start[r0:r1] - b0))
+        self._groups[key] = (src, chunks)
+        return self._groups[key]
 
     def num_pairs(self) -> int:
         return int(self.in_idx.numel()) + (self.n_in if self.identity_offset is not None else 0)
@@ -197,39 +229,20 @@ def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: I
 def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> KernelMap:
     """Kernel map of a submanifold conv (outputs = inputs); see :func:`submanifold_table_t`.
 
-    Pairs are enumerated for the offsets after the centre only; the mirrored offset ``K - 1 - k``
-    gets the same pairs with input and output swapped.
+    Pairs are grouped by offset with output rows ascending; the mirrored offset ``K - 1 - k`` has
+    the same pairs with input and output swapped, which gives the transposed direction for free.
     """
     table_t = submanifold_table_t(coords, kernel_size, dilation)
     K, n = table_t.shape
     half = K // 2
-    upper = table_t[half + 1:]
-    valid = upper >= 0
+    valid = table_t >= 0
+    valid[half] = False                       # identity pairs are applied as one dense matmul
     counts = valid.sum(1).tolist()
-    rows = valid.nonzero(as_tuple=True)[1]
-    src = upper.masked_select(valid)
-    # offset half+1+u: out = rows, in = src ; mirrored offset half-1-u: out = src, in = rows
-    starts = [0]
-    for c in counts:
-        starts.append(starts[-1] + c)
-    in_parts, out_parts = [], []
-    for k in range(K):
-        if k < half:
-            u = K - 1 - k - half - 1
-            in_parts.append(rows[starts[u]:starts[u + 1]])
-            out_parts.append(src[starts[u]:starts[u + 1]])
-        elif k > half:
-            u = k - half - 1
-            in_parts.append(src[starts[u]:starts[u + 1]])
-            out_parts.append(rows[starts[u]:starts[u + 1]])
-    sizes = [counts[K - 1 - k - half - 1] if k < half else (0 if k == half else counts[k - half - 1])
-             for k in range(K)]
+    out_idx = valid.nonzero(as_tuple=True)[1]  # row-major: grouped by offset, output rows ascending
+    in_idx = table_t.masked_select(valid)
     ptr = [0]
-    for c in sizes:
+    for c in counts:
         ptr.append(ptr[-1] + c)
-    empty = torch.empty(0, dtype=torch.long, device=coords.device)
-    in_idx = torch.cat(in_parts) if in_parts else empty
-    out_idx = torch.cat(out_parts) if out_parts else empty
     return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table_t.t())
 
 
@@ -286,5 +299,5 @@ def build_strided_map(coords: torch.Tensor, kernel_size: IntOr3, stride: IntOr3,
     out_keys, out_idx = torch.unique(keys, sorted=True, return_inverse=True)
     counts = vt.sum(1)
     ptr = [0] + torch.cumsum(counts, 0).tolist()
-    kmap = KernelMap(in_idx, out_idx.reshape(-1), ptr, n, out_keys.numel(), K)
+    kmap = KernelMap(in_idx, out_idx.reshape(-1), ptr, n, out_keys.numel(), K, sorted_by="in")
     return keys_to_coords(out_keys), kmap
