@@ -173,3 +173,20 @@ def test_resume_from_checkpoint_taken_at_the_last_batch_of_an_epoch(tmp_path):
     log = read_log(tmp_path / "again")
     assert [r["epoch"] for r in log if r["mode"] == "val"] == [4]
     assert not [r for r in log if r["mode"] == "train"]  # no batch was trained again
+
+
+def test_optional_tensorboard_and_amp_on_cpu(tmp_path, capsys):
+    """tensorboard=True writes event files when tensorboard is installed, else says so and trains on;
+    amp=True on a CPU says it is ignored and trains in float32."""
+    cfg = toy_config(tmp_path, amp=True, train_cfg=dict(by_epoch=True, max_epochs=1),
+                     default_hooks=dict(logger=dict(progress_bar=False, tensorboard=True)))
+    runner = Runner.from_cfg(cfg, device="cpu")
+    runner.train()
+    out = capsys.readouterr().out
+    assert "amp=True is only used on CUDA" in out and runner.scaler is None
+    try:
+        import torch.utils.tensorboard  # noqa: F401
+        assert os.listdir(os.path.join(tmp_path, "tensorboard"))
+    except ImportError:
+        assert "tensorboard is not installed" in out
+    assert read_log(tmp_path)[-1]["mode"] == "val"
