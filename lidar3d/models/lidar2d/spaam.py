@@ -46,6 +46,21 @@ def neighbour_valid(num: int, offset: int, circular: bool, device) -> torch.Tens
     return (idx >= 0) & (idx < num)
 
 
+def _slice_pairs(num: int, offset: int, circular: bool):
+    """``(dst, src)`` slice pairs with ``src = dst + offset`` (mod ``num`` when circular)."""
+    if abs(offset) >= num:
+        return []
+    if offset >= 0:
+        pairs = [(slice(0, num - offset), slice(offset, num))]
+        if circular and offset:
+            pairs.append((slice(num - offset, num), slice(0, offset)))
+    else:
+        pairs = [(slice(-offset, num), slice(0, num + offset))]
+        if circular:
+            pairs.append((slice(0, -offset), slice(num + offset, num)))
+    return pairs
+
+
 class SPAAM(nn.Module):
     """Temporal fusion of per-point features; ``forward(feat, memory) -> (fused, new_memory)``."""
 
@@ -76,6 +91,27 @@ class SPAAM(nn.Module):
 
     def attend(self, feat: torch.Tensor, memory: torch.Tensor, circular: bool) -> torch.Tensor:
         """Σ_j softmax(Ω_n)_j memory_j over the W-neighbourhood: ``[B, N, L, C]``."""
+        if torch.onnx.is_in_onnx_export():
+            return self._attend_shifted(feat, memory, circular)
+        b, n = feat.shape[:2]
+        query, key = self.embed(feat), self.embed(memory)
+        half = self.window // 2
+        # Each offset touches matching slices in place: no padded copies of the scan.
+        sims = torch.full((b, n, self.window), float("-inf"), device=feat.device, dtype=query.dtype)
+        for k, off in enumerate(range(-half, half + 1)):
+            for dst, src in _slice_pairs(n, off, circular):
+                sims[:, dst, k] = (query[:, dst] * key[:, src]).sum(-1)
+        weights = torch.softmax(sims, dim=-1)                                   # [B, N, W]
+        self.last_attention = weights.detach()
+        flat = memory.reshape(b, n, -1)
+        out = torch.zeros_like(flat)
+        for k, off in enumerate(range(-half, half + 1)):
+            for dst, src in _slice_pairs(n, off, circular):
+                out[:, dst].addcmul_(weights[:, dst, k : k + 1], flat[:, src])
+        return out.view_as(memory)
+
+    def _attend_shifted(self, feat: torch.Tensor, memory: torch.Tensor, circular: bool) -> torch.Tensor:
+        """The same computation with whole-scan shifts (static graph for ONNX export)."""
         b, n = feat.shape[:2]
         query, key = self.embed(feat), self.embed(memory)
         half = self.window // 2
