@@ -15,7 +15,7 @@ import time
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
 
-DEMO_CONFIG = os.path.join(REPO, "configs", "demo", "drow_sim2d_tiny.py")
+DEMO_CONFIG = os.path.join(REPO, "configs", "lidar2d", "dr_spaam_rt_sim2d.py")  # the real-time DR-SPAAM preset
 
 
 def _short(path):
