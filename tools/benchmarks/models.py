@@ -22,8 +22,9 @@ ATTENTION = {
 def add_arguments(parser):
     parser.add_argument("--depths", default="18,34", help="MinkUNet depths (comma separated)")
     parser.add_argument("--attention", default="none,local,gha", help="subset of none,local,gha")
-    parser.add_argument("--points", type=int, default=150000, help="points sampled in the room")
-    parser.add_argument("--scene", type=int, default=1, help="SimRooms val index (1: ~54k voxels at 5 cm)")
+    parser.add_argument("--points", type=int, default=200000, help="points sampled in the room")
+    parser.add_argument("--scene", type=int, default=1, help="SimRooms val index (150k points: ~47k voxels at 5 cm)")
+    parser.add_argument("--note", default="", help="a sentence added to the docs section (e.g. machine load)")
     parser.add_argument("--voxel-size", type=float, default=0.05)
     parser.add_argument("--repeat", type=int, default=3)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
@@ -95,8 +96,8 @@ def run(args):
                 "(`attn_tokens` voxels). `forward_s`: median eval-mode forward (predict, incl. voxelisation); "
                 "`fwd_bwd_s`: one training forward + backward; `saved_MiB`: tensors autograd saves for "
                 "backward.\n\n" % (args.scene, args.points, args.voxel_size * 100, device.type)
-                + markdown_table(rows))
+                + (args.note.strip() + "\n\n" if args.note.strip() else "") + markdown_table(rows))
         cmd = (f"python tools/benchmark.py models --depths {args.depths} --attention {args.attention} "
-               f"--repeat {args.repeat} --threads {args.threads}")
+               f"--points {args.points} --scene {args.scene} --repeat {args.repeat} --threads {args.threads}")
         write_section("Models: MinkUNet (+ attention)", body, cmd)
     return dict(rows=rows)
