@@ -182,6 +182,9 @@ class Laser2DDetector(nn.Module):
         scans, angles = self._batch_inputs(batch)
         device = next(self.parameters()).device
         scans, angles = scans.to(device), angles.to(device)
+        if "gt_centers" not in batch:
+            raise KeyError(f"{type(self).__name__}.loss needs batch key 'gt_centers' (list of [M, 2] person "
+                           f"centres); got {sorted(batch)}")
         gt_centers = list(batch["gt_centers"])
         if self.train_crop and self.training:
             index = self._crop_index(scans, angles, gt_centers)
