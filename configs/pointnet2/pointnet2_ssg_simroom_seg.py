@@ -4,7 +4,6 @@ _base_ = ['../_base_/models/pointnet2_seg_ssg.py', '../_base_/datasets/simrooms.
 seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
                    'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'shower curtain', 'toilet', 'sink',
                    'bathtub', 'otherfurniture']
-simrooms_common = dict(num_points=8192)
 train_pipeline = [
     dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.9, 1.1], seed=0),
     dict(type='PointShuffle', seed=0),
