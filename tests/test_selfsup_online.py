@@ -86,3 +86,23 @@ def test_pseudo_label_tool_on_jrdb_layout(tmp_path, shared_data):
     # the fixture's legs are an arc 0.1 m in front of the box centre
     assert np.linalg.norm(got - person[:2]) < 0.2, (got, person[:2])
     assert stats["TPR"] == 1.0 and stats["TNR"] == 1.0
+
+
+def test_cached_dataset_computes_each_sample_once():
+    from lidar3d.datasets.base import BaseDataset
+    from lidar3d.selfsup.cached_dataset import CachedDataset
+
+    class Counting(BaseDataset):
+        calls = 0
+
+        def __len__(self):
+            return 3
+
+        def get_sample(self, i):
+            Counting.calls += 1
+            return dict(points=np.zeros((5, 4)), scans=np.full((1, 4), float(i)))
+
+    ds = CachedDataset(Counting())
+    a, b = ds[1], ds[1]
+    assert Counting.calls == 1 and "points" not in a and np.array_equal(a["scans"], b["scans"])
+    assert "points" in CachedDataset(Counting(), drop_keys=())[0]
