@@ -1,0 +1,3 @@
+# Ablation: local kNN attention only (k = 16 neighbours), no hierarchy.
+_base_ = './3detr_scannet_4096.py'
+model = dict(encoder=dict(attention=dict(_delete_=True, type='Local', k=16)))

@@ -1,0 +1,3 @@
+# 4096 pre-encoder points instead of 2048 (the thesis's larger-input setting, where attention cost matters).
+_base_ = './3detr_simrooms.py'
+model = dict(num_points=4096)

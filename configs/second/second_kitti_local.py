@@ -1,0 +1,2 @@
+_base_ = './second_kitti_gha.py'
+model = dict(backbone=dict(middle_encoder=dict(attention=dict(attention=dict(_delete_=True, type='Local')))))
