@@ -79,3 +79,11 @@ def test_attention_type_swaps_through_cfg_options(attention):
     assert model.backbone.attention.layers[0].qkv.weight.grad.abs().sum() > 0
     model.eval()
     assert [p["pts_semantic_mask"].shape[0] for p in model.predict(batch)] == [300, 120]
+
+
+def test_simroom_configs_use_the_dataset_class_names():
+    from lidar3d.datasets.synthetic.sim_rooms import SEG_CLASSES
+
+    for path in MINK + PN2:
+        if "simroom" in path.stem:
+            assert tuple(Config.fromfile(str(path)).val_evaluator.classes) == SEG_CLASSES, path.stem

@@ -4,7 +4,7 @@ _base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms.py', '.
 
 model = dict(voxel_size=0.05)
 seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
-                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'shower curtain', 'toilet', 'sink',
+                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink',
                    'bathtub', 'otherfurniture']
 train_pipeline = [
     dict(type='RandomRoomCrop', crop_size=6.0, min_points=20000, seed=0),

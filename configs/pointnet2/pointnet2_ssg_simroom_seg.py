@@ -2,7 +2,7 @@
 _base_ = ['../_base_/models/pointnet2_seg_ssg.py', '../_base_/datasets/simrooms.py', '../_base_/default_runtime.py']
 
 seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
-                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'shower curtain', 'toilet', 'sink',
+                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink',
                    'bathtub', 'otherfurniture']
 train_pipeline = [
     dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.9, 1.1], seed=0),
