@@ -1,9 +1,7 @@
 """Attention blocks: exactness of GHA against full/local attention and closed forms, equivariance,
 gradients, batch isolation, numerical stability and positional embeddings."""
-import copy
 import math
 
-import numpy as np
 import pytest
 import torch
 
