@@ -113,13 +113,24 @@ class KernelMap:
         chunk_pairs = seg_len.sum(0)
         base = torch.cumsum(chunk_pairs, 0) - chunk_pairs          # chunk start in the global layout
         seg_start = torch.cumsum(seg_len, 0) - seg_len             # segment start inside its chunk
-        k_of = _offset_ids(ptr, device)
-        c_of = torch.bucketize(dst, edges[1:], right=True)
-        pos = base[c_of] + seg_start[k_of, c_of] + torch.arange(P, device=device) - bounds[k_of, c_of]
-        hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
-        flat = k_of * n_dst + dst
-        hits[flat] = True
-        rank = (torch.cumsum(hits.view(K, n_dst), 0, dtype=torch.int32) - 1).view(-1)[flat]
+        # buffer position of pair p = base[c] + seg_start[k, c] + (p - bounds[k, c]); segments are
+        # stored offset-major like the pairs, so one repeat_interleave spreads the per-segment shift
+        shift = (base[None, :] + seg_start - bounds[:, :-1]).reshape(-1)
+        pos = torch.repeat_interleave(shift, seg_len.reshape(-1), output_size=P) + torch.arange(P, device=device)
+        if self.identity_offset is not None and self.table is not None:
+            # submanifold: the neighbour table says which (offset, destination) pairs exist
+            t = self.table.t()
+            hits = (t.flip(0) if transposed else t) >= 0
+            hits[self.identity_offset] = False
+            k_of = _offset_ids(ptr, device)
+            flat = k_of * n_dst + dst
+        else:
+            k_of = _offset_ids(ptr, device)
+            flat = k_of * n_dst + dst
+            hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
+            hits[flat] = True
+            hits = hits.view(K, n_dst)
+        rank = (torch.cumsum(hits, 0, dtype=torch.int16 if K < 32767 else torch.int32) - 1).view(-1)[flat]
         order = torch.empty_like(dst)
         order[row_start[dst] + rank.long()] = pos
         edges_l, bounds_l = edges.tolist(), bounds.tolist()
