@@ -28,7 +28,8 @@ def main(argv=None):
     sub = parser.add_subparsers(dest="name", required=True)
     for name in names:
         mod = importlib.import_module(f"benchmarks.{name}")
-        p = sub.add_parser(name, help=(mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else None)
+        p = sub.add_parser(name, help=(mod.__doc__ or "").strip().splitlines()[0] if mod.__doc__ else None,
+                           conflict_handler="resolve")  # a module may re-declare --threads/--no-write
         p.add_argument("--threads", type=int, default=2, help="torch CPU threads (default 2)")
         p.add_argument("--no-write", action="store_true", help="print JSON only; leave docs/benchmarks.md alone")
         if hasattr(mod, "add_arguments"):
@@ -41,7 +42,7 @@ def main(argv=None):
     for name in todo:
         mod = importlib.import_module(f"benchmarks.{name}")
         if args.name == "all":
-            p = argparse.ArgumentParser()
+            p = argparse.ArgumentParser(conflict_handler="resolve")
             p.add_argument("--threads", type=int, default=2)
             p.add_argument("--no-write", action="store_true")
             if hasattr(mod, "add_arguments"):
