@@ -82,3 +82,21 @@ def test_eer_threshold_and_detected_by():
     assert hit_a.tolist() == [True, False] and hit_b.tolist() == [True, True]
     t = detected_by_table({"A": [hit_a], "B": [hit_b]})
     assert t == {"both": 0.5, "only A": 0.0, "only B": 0.5, "none": 0.0, "num_gt": 2.0}
+
+
+def test_precise_bn_sets_exact_batch_statistics():
+    from lidar3d.study.precise_bn import precise_bn
+
+    class Net(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.bn = torch.nn.BatchNorm1d(3, momentum=0.01)
+
+        def predict(self, batch):
+            return self.bn(torch.as_tensor(batch["x"]).reshape(-1, 3))
+
+    net = Net()
+    xs = [dict(x=np.random.default_rng(i).normal(5.0, 2.0, (4, 3)).astype(np.float32)) for i in range(4)]
+    assert precise_bn(net, xs, batch_size=2) == 1 and not net.training
+    mean = np.mean([x["x"] for x in xs], axis=(0, 1))
+    assert np.allclose(net.bn.running_mean.numpy(), mean, atol=1e-5)

@@ -10,7 +10,8 @@ The study config names the two detectors (``laser_detector`` / ``lidar_detector`
 config file or ``model=`` a model dict, and ``checkpoint=``), the evaluation ``dataset`` (its samples
 need points, a 2D-laser history, person boxes), ``box_height`` (``dict(cz=, dz=)``, or
 ``dict(dataset=..., num_frames=N)`` to average the training boxes, thesis 6.2), ``fusion`` (LateFusion
-arguments), ``max_range`` (m, detections beyond it dropped) and ``study`` (radii, distance_bins, crowd_bins).
+arguments), ``max_range`` (m, detections beyond it dropped), ``precise_bn``
+(``dict(dataset=..., num_frames=N)``: recompute BN statistics on training frames first) and ``study`` (radii, distance_bins, crowd_bins).
 """
 import argparse
 import json
@@ -82,6 +83,13 @@ def main(argv=None):
         src = build(dict(bh["dataset"]), DATASETS)
         n = min(int(bh.get("num_frames", 20)), len(src))
         bh = mean_box_height([src[i]["gt_boxes"] for i in range(n)])
+    if cfg.get("precise_bn"):
+        from lidar3d.study.precise_bn import precise_bn
+        pb = _plain(cfg["precise_bn"])
+        src = build(dict(pb["dataset"]), DATASETS)
+        calib = [src[i] for i in range(min(int(pb.get("num_frames", 20)), len(src)))]
+        for model in (laser, lidar):
+            precise_bn(model.to(device), calib, device=torch.device(device))
     n = len(dataset) if args.max_frames is None else min(args.max_frames, len(dataset))
     frames = collect_frames(dataset, laser, lidar, bh, indices=range(n), device=device, max_range=cfg.get("max_range"))
     add_fusion(frames, LateFusion(**_plain(cfg.get("fusion") or {})))

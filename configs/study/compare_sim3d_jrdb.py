@@ -11,7 +11,9 @@ sim = dict(type='Sim3DLidar', preset='jrdb', classes=['pedestrian'], seq_len=40,
 dataset = dict(sim, split='test', num_samples=60, seed=0)
 max_range = 12.8                 # GT boxes are labelled to 12.8 m here; farther detections are dropped
 # thesis 6.2: DR-SPAAM's boxes get the mean height of the training boxes
-box_height = dict(dataset=dict(sim, split='train', num_samples=50, seed=0), num_frames=50)
+box_height = dict(dataset=dict(sim, split='train', num_samples=20, seed=0), num_frames=20)
+# short CPU schedules leave BN running stats stale (VoxelNet BN momentum 0.01): recompute them on training frames
+precise_bn = dict(dataset=dict(sim, split='train', num_samples=20, seed=0), num_frames=20)
 fusion = dict(match_radius=0.5, score_fusion='noisy_or', unmatched_weight=(0.7, 0.7), nms_radius=0.5)
 study = dict(radii=[0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0], distance_bins=list(range(0, 12)),
              crowd_bins=[0, 1, 2, 3, 4, 5])
