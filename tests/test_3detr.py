@@ -133,7 +133,13 @@ def test_overfits_two_rooms_long():
 
 @pytest.mark.parametrize("attention", ["Local", "BigBird", "GHA"])
 def test_every_attention_type_runs_in_encoder(attention):
-    model = build(small_cfg(attention), MODELS)
+    from lidar3d.config import Config
+
+    cfg = Config(dict(model=small_cfg()))
+    cfg.merge_from_dotlist([f"model.encoder.attention.type={attention}"])  # what --cfg-options does
+    model = build(cfg.to_dict()["model"], MODELS)
+    assert type(model.encoder.attention).__name__.lower().startswith(
+        {"Local": "local", "BigBird": "bigbird", "GHA": "global"}[attention])
     losses = model.loss(collate([make_room(3)]))
     assert torch.isfinite(sum(v for k, v in losses.items() if k.startswith("loss")))
 

@@ -103,7 +103,7 @@ def test_attention_types_swap_via_cfg_options(attention):
                  num_heads=2)
     cfg = Config(dict(model=tiny_cfg(block)))
     cfg.merge_from_dotlist([f"model.backbone.middle_encoder.attention.attention.type={attention}"])
-    model = build(cfg.to_dict()["model"] if hasattr(cfg, "to_dict") else dict(cfg["model"]), MODELS)
+    model = build(cfg.to_dict()["model"], MODELS)
     assert type(model.backbone.middle_encoder.attention.attention).__name__.lower().startswith(
         {"Full": "full", "Local": "local", "BigBird": "bigbird", "GHA": "global"}[attention])
     losses = model.loss(collate([make_scene(2, num_objects=2)]))
