@@ -100,3 +100,11 @@ def test_precise_bn_sets_exact_batch_statistics():
     assert precise_bn(net, xs, batch_size=2) == 1 and not net.training
     mean = np.mean([x["x"] for x in xs], axis=(0, 1))
     assert np.allclose(net.bn.running_mean.numpy(), mean, atol=1e-5)
+
+
+def test_eer_ignores_detections_of_uncounted_gt():
+    gt = [np.array([[0.0, 0.0], [5.0, 0.0]])]
+    det_c, det_s = [np.array([[5.0, 0.1], [0.1, 0.0]])], [np.array([0.9, 0.6])]
+    # the 0.9 detection matches the uncounted GT: neither TP nor FP, so the curve is just the 0.6 one
+    assert eer_threshold(det_c, det_s, gt, gt_counted=[np.array([True, False])]) == pytest.approx(0.6)
+    assert eer_threshold(det_c, det_s, gt) == pytest.approx(0.6)     # both counted: P = R = 1 at 0.6

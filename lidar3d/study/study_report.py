@@ -86,12 +86,13 @@ def run_study(frames: List[Dict[str, Any]], names: Dict[str, str], radii: Sequen
     pair = [k for k in ("laser", "lidar") if k in names]
     for s in SETTINGS:
         thr, hits = {}, {}
+        counted = [_gt_valid(f, s) for f in frames]
         for key in pair:
-            valid = [f["gt"][_gt_valid(f, s), :2] for f in frames]
             thr[names[key]] = eer_threshold([f[key]["centers"] for f in frames], [f[key]["scores"] for f in frames],
-                                            valid)
-            hits[names[key]] = [detected_mask(f[key]["centers"], f[key]["scores"], g, thr[names[key]])
-                                for f, g in zip(frames, valid)]
+                                            [f["gt"][:, :2] for f in frames], gt_counted=counted)
+            # matched against every GT (a detection of an uncounted person is not a miss), read on the counted
+            hits[names[key]] = [detected_mask(f[key]["centers"], f[key]["scores"], f["gt"][:, :2], thr[names[key]])[k]
+                                for f, k in zip(frames, counted)]
         res["table_6_4"][s] = dict(thresholds=thr, **(detected_by_table(hits) if len(pair) == 2 else {}))
     return res
 
