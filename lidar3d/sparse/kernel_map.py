@@ -167,6 +167,12 @@ def _offset_ids(ptr: Sequence[int], device) -> torch.Tensor:
 
 
 def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
+    """Neighbour table ``[K, N]`` (a view of :func:`_padded_table_t` without its -1 column)."""
+    table = _padded_table_t(coords, kernel_size, dilation)
+    return table[:, :table.shape[1] - 1]
+
+
+def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
     """Neighbour table ``[K, N]`` of a centred odd kernel: ``T[k, i]`` = row of site ``coords[i] + offset_k``.
 
     Offsets are ordered (dx, dy, dz) lexicographically from -r to r (see ``kernel_offsets``), so
@@ -175,7 +181,9 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     ``searchsorted`` for the start of its z-run, and the next z offsets are read by walking the
     sorted keys (the key of ``z + 1`` is the next entry when it exists). Only half the columns are
     searched: ``j`` is the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
-    Every step is a dense tensor op over N (no boolean compaction).
+    Every step is a dense tensor op over N (no boolean compaction). Returned as int64 ``[K, N + 1]``
+    whose last column is all -1, so the table is contiguous and flat indices ``k * (N + 1) + i``
+    address it directly.
     """
     ks = triple(kernel_size, "kernel_size")
     dil = triple(dilation, "dilation")
@@ -188,7 +196,7 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     kx, ky, kz = ks
     K = kx * ky * kz
     if n == 0:
-        return torch.empty((K, 0), dtype=torch.long, device=device)
+        return torch.full((K, 1), -1, dtype=torch.long, device=device)
     keys = coord_keys(coords)
     sorted_keys, order = torch.sort(keys)
     # sentinels past the end let a walk step onto position n without a bounds check
@@ -229,7 +237,8 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
     target = torch.where(upper >= 0, upper, n) + (torch.arange(half - 1, -1, -1, device=device) * (n + 1))[:, None]
     table[:half].view(-1).scatter_(0, target.reshape(-1), rows.expand(half, n).reshape(-1))
     table[half, :n] = rows
-    return table[:, :n]
+    table[:, n] = -1
+    return table
 
 
 def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
@@ -243,18 +252,17 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     Pairs are grouped by offset with output rows ascending; the mirrored offset ``K - 1 - k`` has
     the same pairs with input and output swapped, which gives the transposed direction for free.
     """
-    table_t = submanifold_table_t(coords, kernel_size, dilation)
-    K, n = table_t.shape
-    half = K // 2
-    valid = table_t >= 0
+    table = _padded_table_t(coords, kernel_size, dilation)
+    K, width = table.shape
+    n, half = width - 1, K // 2
+    valid = table >= 0
     valid[half] = False                       # identity pairs are applied as one dense matmul
-    counts = valid.sum(1).tolist()
-    out_idx = valid.nonzero(as_tuple=True)[1]  # row-major: grouped by offset, output rows ascending
-    in_idx = table_t.masked_select(valid)
-    ptr = [0]
-    for c in counts:
-        ptr.append(ptr[-1] + c)
-    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table_t.t())
+    # flat positions k * (n + 1) + out_row, row-major: grouped by offset, output rows ascending
+    flat = valid.view(-1).nonzero().squeeze(1)
+    in_idx = table.view(-1).index_select(0, flat)
+    out_idx = flat.remainder(width)
+    ptr = torch.searchsorted(flat, torch.arange(K + 1, device=flat.device) * width).tolist()
+    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t())
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:
