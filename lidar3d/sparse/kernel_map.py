@@ -32,7 +32,7 @@ class KernelMap:
     """
 
     def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, identity_offset=None, table=None,
-                 sorted_by: str = "out"):
+                 sorted_by: str = "out", flat_valid=None):
         self.in_idx = in_idx
         self.out_idx = out_idx
         self.ptr = list(ptr)
@@ -42,6 +42,9 @@ class KernelMap:
         self.identity_offset = identity_offset
         self.table = table
         self.sorted_by = sorted_by  # which row index ascends within each offset's pairs
+        # submanifold only: (valid bool [K, n + 1], flat int64 [P]) with pair p at flat position
+        # k * (n + 1) + out_idx[p] of valid; lets the chunk layout skip recomputing both
+        self.flat_valid = flat_valid
         self._groups = {}
 
     def __repr__(self) -> str:
@@ -117,7 +120,10 @@ class KernelMap:
         # stored offset-major like the pairs, so one repeat_interleave spreads the per-segment shift
         shift = (base[None, :] + seg_start - bounds[:, :-1]).reshape(-1)
         pos = torch.repeat_interleave(shift, seg_len.reshape(-1), output_size=P) + torch.arange(P, device=device)
-        if self.identity_offset is not None and self.table is not None:
+        if self.flat_valid is not None and not transposed:
+            # submanifold, forward: reuse the validity mask [K, n + 1] and the flat pair positions
+            hits, flat = self.flat_valid
+        elif self.identity_offset is not None and self.table is not None:
             # submanifold: the neighbour table says which (offset, destination) pairs exist
             t = self.table.t()
             hits = (t.flip(0) if transposed else t) >= 0
@@ -262,7 +268,8 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     in_idx = table.view(-1).index_select(0, flat)
     out_idx = flat.remainder(width)
     ptr = torch.searchsorted(flat, torch.arange(K + 1, device=flat.device) * width).tolist()
-    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t())
+    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t(),
+                     flat_valid=(valid, flat))
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:
