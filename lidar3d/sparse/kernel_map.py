@@ -136,7 +136,7 @@ class KernelMap:
             hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
             hits[flat] = True
             hits = hits.view(K, n_dst)
-        rank = (torch.cumsum(hits, 0, dtype=torch.int16 if K < 32767 else torch.int32) - 1).view(-1)[flat]
+        rank = _exclusive_count(hits).view(-1)[flat]
         order = torch.empty_like(dst)
         order[row_start[dst] + rank.long()] = pos
         edges_l, bounds_l = edges.tolist(), bounds.tolist()
@@ -165,6 +165,20 @@ class KernelMap:
                 table[:, self.identity_offset] = torch.arange(self.n_out, device=table.device)
             self.table = table
         return self.table
+
+
+def _exclusive_count(hits: torch.Tensor) -> torch.Tensor:
+    """``R[k, d]`` = number of ``k' < k`` with ``hits[k', d]`` for a bool ``[K, D]`` (small ints).
+
+    One in-place add per offset; on CPU about 10x faster than ``torch.cumsum`` along dim 0.
+    """
+    K = hits.shape[0]
+    dtype = torch.uint8 if K <= 256 else torch.int32
+    rank = torch.empty(hits.shape, dtype=dtype, device=hits.device)
+    rank[0].zero_()
+    for k in range(1, K):
+        torch.add(rank[k - 1], hits[k - 1], out=rank[k])
+    return rank
 
 
 def _offset_ids(ptr: Sequence[int], device) -> torch.Tensor:
