@@ -31,8 +31,9 @@ class AttentionLayer(nn.Module):
     """One multi-head attention + FFN layer; the attention mechanism is passed in by the block."""
 
     def __init__(self, channels: int, ffn_channels: int, num_heads: int, attn_dropout: float,
-                 ffn_dropout: float, norm_first: bool):
+                 ffn_dropout: float, norm_first: bool, index: int = 0):
         super().__init__()
+        self.index = index  # position in the block: mechanisms may vary per layer (Full's mask_radius)
         self.num_heads = num_heads
         self.qkv = nn.Linear(channels, 3 * channels)
         self.proj = nn.Linear(channels, channels)
@@ -49,7 +50,7 @@ class AttentionLayer(nn.Module):
         n, c = x.shape
         q, k, v = self.qkv(x).view(n, 3, self.num_heads, c // self.num_heads).unbind(1)
         p = self.attn_dropout if self.training else 0.0
-        z = mechanism(q, k, v, topology, pos_embed, codes, p)
+        z = mechanism(q, k, v, topology, pos_embed, codes, p, layer=self.index)
         return self.drop_attn(self.proj(z.reshape(n, c)))
 
     def forward(self, x, mechanism, pos_embed, topology, codes):
@@ -90,7 +91,7 @@ class AttentionBlock(nn.Module):
         self.pos_embed = build(pos_embed if pos_embed is not None else dict(type="None"), ATTENTION,
                                channels=channels, num_heads=num_heads)
         self.layers = nn.ModuleList(AttentionLayer(channels, ffn_channels, num_heads, attn_dropout, ffn_dropout,
-                                                   norm_first) for _ in range(num_layers))
+                                                   norm_first, index=i) for i in range(num_layers))
         self.proj_in = nn.Linear(self.in_channels, channels) if self.in_channels != channels else None
         self.proj_out = nn.Linear(channels, self.in_channels) if self.in_channels != channels else None
 

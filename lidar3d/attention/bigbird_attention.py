@@ -131,7 +131,8 @@ class BigBirdAttention(nn.Module):
             neighbors = neighbors.masked_fill(is_global[neighbors.clamp(min=0)], -1)  # counted once, below
         return BigBirdTopology(pos, batch, neighbors, global_ids, global_keys, global_rows)
 
-    def forward(self, q, k, v, topology: BigBirdTopology, pos_embed, codes, dropout_p: float = 0.0):
+    def forward(self, q, k, v, topology: BigBirdTopology, pos_embed, codes, dropout_p: float = 0.0,
+                layer: int = 0):
         scale = 1.0 / math.sqrt(q.shape[-1])
         q2, k2 = pos_embed.apply(q, k, codes[0])
         t = topology.transposes

@@ -56,8 +56,8 @@ class GlobalHierarchicalAttention(nn.Module):
         return build_point_hierarchy(tokens.pos, tokens.batch, self.k, self.sample_factor, self.max_levels)
 
     def forward(self, q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, topology: Hierarchy,
-                pos_embed, codes: List, dropout_p: float = 0.0) -> torch.Tensor:
-        """``q, k, v [N, H, d]`` -> attention output ``[N, H, d]`` (input dtype)."""
+                pos_embed, codes: List, dropout_p: float = 0.0, layer: int = 0) -> torch.Tensor:
+        """``q, k, v [N, H, d]`` -> attention output ``[N, H, d]`` (input dtype); the same at every ``layer``."""
         n, h, d = q.shape
         scale = 1.0 / math.sqrt(d)
         qkv = [(q, k, v)]

@@ -30,7 +30,8 @@ class ThreeDETR(nn.Module):
         num_points, sa_radius, sa_num_samples, sa_channels: the pre-encoder set abstraction.
         encoder: ``AttentionBlock`` config (built with ``in_channels`` = set-abstraction width).
         encoder_pooling: None, or ``dict(num_points=..., radius=..., num_samples=...)`` for 3DETR-m's
-            intermediate pooling after the encoder's first layer.
+            intermediate pooling after the encoder's first layer. 3DETR-m's distance masking is the
+            Full attention's ``mask_radius`` (per-layer lists are split across the pooling).
         head: ``DETR3DHead`` config (built with ``in_channels`` and ``class_names``).
     """
 
@@ -61,6 +62,10 @@ class ThreeDETR(nn.Module):
                 raise ValueError("ThreeDETR: intermediate pooling needs an encoder with >= 2 layers")
             first = dict(encoder, num_layers=1)
             rest = dict(encoder, num_layers=layers - 1)
+            radius = encoder.get("attention", {}).get("mask_radius")
+            if isinstance(radius, (list, tuple)):  # per-layer distance masks follow their layers
+                first["attention"] = dict(encoder["attention"], mask_radius=list(radius[:1]))
+                rest["attention"] = dict(encoder["attention"], mask_radius=list(radius[1:]))
             self.encoder = build(first, ATTENTION, in_channels=c)
             self.pooling = SetAbstraction(c, int(pool["num_points"]), [float(pool["radius"])],
                                           [int(pool["num_samples"])], [[c, c]], use_xyz=True)
