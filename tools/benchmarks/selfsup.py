@@ -83,9 +83,10 @@ def run(args) -> dict:
     lines = ["Synthetic paired world: Sim3DLidar, JRDB-like preset (360° 1091-beam laser at 0.35 m, two 16-beam "
              "LiDARs, a 752×480 front camera with a simulated noisy person detector). CPU-sized models, short "
              "schedules, a 2-core machine shared with ~8 other jobs: these numbers show the pipeline works and "
-             "how the variants compare at this scale, not the thesis's accuracy. Run: "
-             "`work_dirs/selfsup_run/run_all.sh` (the configs in `configs/study/`), then "
-             "`tools/finetune_online.py` and `tools/compare_2d_3d.py` as listed below.", ""]
+             "how the variants compare at this scale, not the thesis's accuracy. The full list of commands "
+             "(trainings of the configs in `configs/study/` into `work_dirs/selfsup_run/<name>`, then "
+             "`tools/finetune_online.py` and `tools/compare_2d_3d.py`) is in docs/selfsup.md, \"Reproducing the "
+             "documented run\".", ""]
     # table 5.2: pseudo-label accuracy
     lab = {}
     for src in ("detections", "annotations"):
@@ -119,9 +120,11 @@ def run(args) -> dict:
     if hist:
         lines += ["### Online fine-tuning (thesis 5.5.4)", "",
                   "From the Sim2DLaser-pretrained DROW, streaming the Sim3DLidar training frames in order, pseudo-labels "
-                  "made on the fly, PHCE, Adam: `python tools/finetune_online.py configs/study/drow_small_sim3d_pseudo_phce.py "
-                  "--checkpoint work_dirs/selfsup_run/drow_pretrain/latest.pth --lr 5e-5 --batch-size 8 --eval-every 10 "
-                  "--max-eval-frames 40 [--no-replay]`; AP_0.5 on 40 held-out frames:", ""]
+                  "made on the fly, PHCE, Adam, one update of batch 8 per labelled frame: `python tools/finetune_online.py "
+                  "configs/study/drow_small_sim3d_pseudo_phce.py --checkpoint work_dirs/selfsup_run/drow_pretrain/latest.pth "
+                  "--lr 5e-4 --batch-size 8 --eval-every 10 --max-eval-frames 40 [--no-replay]`; AP_0.5 on 40 held-out "
+                  "frames. The tool's default lr is the thesis's 5e-5; the two 5e-5 runs of this session were stopped "
+                  "unfinished for lack of CPU time, so only 5e-4 is reported (80 updates are few for 5e-5).", ""]
         for tag, h in hist.items():
             pts = ", ".join(f"{e['updates']}: {100 * e['AP_0.5']:.1f}" for e in h["history"])
             lines.append(f"* {'replay buffer' if h['replay'] else 'last 8 frames (no replay)'}, lr {h['lr']:g}, "
