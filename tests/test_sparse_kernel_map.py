@@ -2,7 +2,7 @@
 import pytest
 import torch
 
-from lidar3d.sparse import (SparseTensor, build_strided_map, build_submanifold_map, downsample_coords,
+from lidar3d.sparse import (SparseTensor, build_strided_map, build_submanifold_map, coord_keys, downsample_coords,
                             kernel_offsets, submanifold_table)
 from lidar3d.sparse.synthetic_scene import surface_voxels
 
@@ -21,9 +21,12 @@ def _brute_table(coords, ks, dil):
                          for b, x, y, z in coords.tolist()], dtype=torch.long).view(len(coords), len(off))
 
 
+@pytest.mark.parametrize("presorted", [False, True])
 @pytest.mark.parametrize("ks,dil", [(1, 1), (3, 1), (5, 1), (3, 2), ((3, 1, 5), (1, 2, 1))])
-def test_submanifold_table_matches_brute_force(ks, dil):
+def test_submanifold_table_matches_brute_force(ks, dil, presorted):
     c = _random_coords()
+    if presorted:  # the builder skips its sort for (batch, x, y, z)-sorted input
+        c = c[torch.argsort(coord_keys(c))]
     assert torch.equal(submanifold_table(c, ks, dil), _brute_table(c, ks, dil))
 
 

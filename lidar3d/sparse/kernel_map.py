@@ -218,17 +218,25 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     if n == 0:
         return torch.full((K, 1), -1, dtype=torch.long, device=device)
     keys = coord_keys(coords)
-    sorted_keys, order = torch.sort(keys)
+    rows = torch.arange(n, device=device)
+    if n == 1 or bool((keys[1:] > keys[:-1]).all()):
+        # already sorted (a voxeliser's output): sorted positions are the caller's rows
+        sorted_keys, order_pad, inverse = keys, None, rows
+    else:
+        sorted_keys, order = torch.sort(keys)
+        order_pad = torch.cat([order, order.new_full((1,), -1)])
+        inverse = torch.empty_like(order)
+        inverse[order] = rows                      # sorted position of each caller row
     # sentinels past the end let a walk step onto position n without a bounds check
     padded = torch.cat([sorted_keys, sorted_keys.new_full((1,), torch.iinfo(torch.int64).max)])
-    rows = torch.arange(n, device=device)
-    inverse = torch.empty_like(order)
-    inverse[order] = rows                      # sorted position of each caller row
     rx, ry, rz = kx // 2, ky // 2, kz // 2
     dz = dil[2]
-    table = torch.empty((K, n + 1), dtype=torch.long, device=device)  # column n: scatter dump
+    # one leading dump slot, then [K, n + 1] (column n: more dump slots for the mirror scatter)
+    storage = torch.empty(K * (n + 1) + 1, dtype=torch.long, device=device)
+    table = storage[1:].view(K, n + 1)
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
-    order_pad = torch.cat([order, order.new_full((1,), -1)])
+    hit = torch.empty(n, dtype=torch.bool, device=device)
+    miss = torch.empty_like(hit)
     centre_column = rx * ky + ry
     for ix in range(kx):
         for iy in range(ky):
@@ -237,25 +245,31 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
                 continue  # filled by symmetry below
             if column == centre_column:
                 # own z-run: walk up from the site itself, z offsets 1 .. rz * dz
-                first = keys
+                probe = keys + 1
                 pos = inverse + 1
                 steps, base_j = range(1, rz * dz + 1), rz
             else:
-                first = keys + offset_key((ix - rx) * dil[0], (iy - ry) * dil[1], -rz * dz)
-                pos = torch.searchsorted(sorted_keys, first)
+                probe = keys + offset_key((ix - rx) * dil[0], (iy - ry) * dil[1], -rz * dz)
+                pos = torch.searchsorted(sorted_keys, probe)
                 steps, base_j = range(0, dz * (kz - 1) + 1), 0
             for m in steps:
-                hit = padded[pos] == (first + m if m else first)
+                if m != steps[0]:
+                    probe += 1
+                torch.eq(padded.index_select(0, pos), probe, out=hit)
                 if m % dz == 0:
                     row = table[column * kz + base_j + m // dz, :n]
-                    torch.index_select(order_pad, 0, pos, out=row)
-                    row.masked_fill_(~hit, -1)
+                    if order_pad is None:
+                        row.copy_(pos)
+                    else:
+                        torch.index_select(order_pad, 0, pos, out=row)
+                    row.masked_fill_(torch.logical_not(hit, out=miss), -1)
                 pos += hit
-    # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]
+    # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
+    # in a dump slot (column n of the row before, or the leading slot)
     half = K // 2
     upper = table[half + 1:, :n]
-    target = torch.where(upper >= 0, upper, n) + (torch.arange(half - 1, -1, -1, device=device) * (n + 1))[:, None]
-    table[:half].view(-1).scatter_(0, target.reshape(-1), rows.expand(half, n).reshape(-1))
+    target = upper + (torch.arange(half - 1, -1, -1, device=device) * (n + 1) + 1)[:, None]
+    storage.scatter_(0, target.view(-1), rows.expand(half, n).reshape(-1))
     table[half, :n] = rows
     table[:, n] = -1
     return table
