@@ -237,6 +237,7 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
     hit = torch.empty(n, dtype=torch.bool, device=device)
     miss = torch.empty_like(hit)
+    none = torch.full((), -1, dtype=torch.long, device=device)
     centre_column = rx * ky + ry
     for ix in range(kx):
         for iy in range(ky):
@@ -259,11 +260,12 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
                 if m % dz == 0:
                     row = table[column * kz + base_j + m // dz, :n]
                     if order_pad is None:
-                        row.copy_(pos)
+                        torch.where(hit, pos, none, out=row)
                     else:
                         torch.index_select(order_pad, 0, pos, out=row)
-                    row.masked_fill_(torch.logical_not(hit, out=miss), -1)
-                pos += hit
+                        row.masked_fill_(torch.logical_not(hit, out=miss), -1)
+                if m != steps[-1]:
+                    pos += hit
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
     # in a dump slot (column n of the row before, or the leading slot)
     half = K // 2
@@ -294,7 +296,7 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     # flat positions k * (n + 1) + out_row, row-major: grouped by offset, output rows ascending
     flat = valid.view(-1).nonzero().squeeze(1)
     in_idx = table.view(-1).index_select(0, flat)
-    out_idx = flat.remainder(width)
+    out_idx = torch.fmod(flat, width)          # flat >= 0, and fmod is cheaper than remainder
     ptr = torch.searchsorted(flat, torch.arange(K + 1, device=flat.device) * width).tolist()
     return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t(),
                      flat_valid=(valid, flat))
