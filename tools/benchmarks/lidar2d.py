@@ -150,6 +150,9 @@ def run(args):
             + (f" (dr_spaam_rt rows: {args.rt_checkpoint})" if args.rt_checkpoint else "") + ".\n\n"
             + markdown_table(rows, [c for c in cols if any(c in r for r in rows)]))
     if not args.no_write:
-        cmd = "python tools/benchmark.py lidar2d" + (f" --rt-checkpoint {args.rt_checkpoint}" if args.rt_checkpoint else "")
+        cmd = (f"python tools/benchmark.py lidar2d --threads {torch.get_num_threads()} --repeat {args.repeat}"
+               + (f" --rt-checkpoint {args.rt_checkpoint}" if args.rt_checkpoint else "")
+               + ("" if args.variants == list(VARIANTS) else " --variants " + " ".join(repr(v) for v in args.variants))
+               + (" --no-onnx" if args.no_onnx else ""))
         write_section("2D laser detectors: CPU latency", body, cmd)
     return dict(sgemm_gflops=gemm, rows=rows)
