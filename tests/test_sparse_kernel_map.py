@@ -41,8 +41,11 @@ def test_neighbors_contract_and_cache():
     assert st.cache.shared.builds["subm"] == 1
 
 
-def test_submanifold_map_pairs_match_table():
+@pytest.mark.parametrize("presorted", [False, True])
+def test_submanifold_map_pairs_match_table(presorted):
     c = surface_voxels(3000, batch_size=2, seed=3)
+    if presorted:  # sorted keys take the half-kernel search with mirrored pair lists
+        c = c[torch.argsort(coord_keys(c))]
     km = build_submanifold_map(c)
     tab = submanifold_table(c)
     assert km.identity_offset == 13

@@ -229,21 +229,49 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
         inverse[order] = rows                      # sorted position of each caller row
     # sentinels past the end let a walk step onto position n without a bounds check
     padded = torch.cat([sorted_keys, sorted_keys.new_full((1,), torch.iinfo(torch.int64).max)])
-    rx, ry, rz = kx // 2, ky // 2, kz // 2
-    dz = dil[2]
     # one leading dump slot, then [K, n + 1] (column n: more dump slots for the mirror scatter)
     storage = torch.empty(K * (n + 1) + 1, dtype=torch.long, device=device)
     table = storage[1:].view(K, n + 1)
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
-    hit = torch.empty(n, dtype=torch.bool, device=device)
-    miss = torch.empty_like(hit)
+    miss = torch.empty(n, dtype=torch.bool, device=device)
     none = torch.full((), -1, dtype=torch.long, device=device)
+    for k, pos, hit in _upper_walk(keys, padded, inverse, ks, dil):
+        row = table[k, :n]
+        if order_pad is None:
+            torch.where(hit, pos, none, out=row)
+        else:
+            torch.index_select(order_pad, 0, pos, out=row)
+            row.masked_fill_(torch.logical_not(hit, out=miss), -1)
+    # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
+    # in a dump slot (column n of the row before, or the leading slot)
+    half = K // 2
+    upper = table[half + 1:, :n]
+    target = upper + (torch.arange(half - 1, -1, -1, device=device) * (n + 1) + 1)[:, None]
+    storage.scatter_(0, target.view(-1), rows.expand(half, n).reshape(-1))
+    table[half, :n] = rows
+    table[:, n] = -1
+    return table
+
+
+def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor, ks, dil):
+    """Yield ``(k, pos, hit)`` for every offset ``k > K // 2``: ``pos [N]`` is the sorted position
+    where the neighbour of each site would be, ``hit [N]`` bool whether it exists (both are
+    reused buffers: consume them before the next step). ``padded`` = sorted keys + a max sentinel.
+
+    Each (dx, dy) kernel column costs one ``searchsorted``; the z offsets of the column are read
+    off the following sorted entries (the key of ``z + 1`` is the next entry when it exists).
+    """
+    kx, ky, kz = ks
+    rx, ry, rz = kx // 2, ky // 2, kz // 2
+    dz = dil[2]
+    sorted_keys = padded[:-1]
+    hit = torch.empty(keys.shape[0], dtype=torch.bool, device=keys.device)
     centre_column = rx * ky + ry
     for ix in range(kx):
         for iy in range(ky):
             column = ix * ky + iy
             if column < centre_column:
-                continue  # filled by symmetry below
+                continue  # the mirror of a later column
             if column == centre_column:
                 # own z-run: walk up from the site itself, z offsets 1 .. rz * dz
                 probe = keys + 1
@@ -258,23 +286,9 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
                     probe += 1
                 torch.eq(padded.index_select(0, pos), probe, out=hit)
                 if m % dz == 0:
-                    row = table[column * kz + base_j + m // dz, :n]
-                    if order_pad is None:
-                        torch.where(hit, pos, none, out=row)
-                    else:
-                        torch.index_select(order_pad, 0, pos, out=row)
-                        row.masked_fill_(torch.logical_not(hit, out=miss), -1)
+                    yield column * kz + base_j + m // dz, pos, hit
                 if m != steps[-1]:
                     pos += hit
-    # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
-    # in a dump slot (column n of the row before, or the leading slot)
-    half = K // 2
-    upper = table[half + 1:, :n]
-    target = upper + (torch.arange(half - 1, -1, -1, device=device) * (n + 1) + 1)[:, None]
-    storage.scatter_(0, target.view(-1), rows.expand(half, n).reshape(-1))
-    table[half, :n] = rows
-    table[:, n] = -1
-    return table
 
 
 def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
@@ -288,6 +302,10 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     Pairs are grouped by offset with output rows ascending; the mirrored offset ``K - 1 - k`` has
     the same pairs with input and output swapped, which gives the transposed direction for free.
     """
+    keys = coord_keys(coords)
+    n = keys.numel()
+    if n > 1 and bool((keys[1:] > keys[:-1]).all()):
+        return _presorted_submanifold_map(keys, triple(kernel_size, "kernel_size"), triple(dilation, "dilation"))
     table = _padded_table_t(coords, kernel_size, dilation)
     K, width = table.shape
     n, half = width - 1, K // 2
@@ -300,6 +318,53 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     ptr = torch.searchsorted(flat, torch.arange(K + 1, device=flat.device) * width).tolist()
     return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t(),
                      flat_valid=(valid, flat))
+
+
+def _presorted_submanifold_map(keys: torch.Tensor, ks, dil) -> KernelMap:
+    """:func:`build_submanifold_map` for strictly ascending ``keys`` (sorted, unique sites).
+
+    Rows are sorted positions, so the ``+o`` neighbour ``j(i)`` ascends with ``i``: the pairs of
+    the mirror offset ``-o`` are the ``+o`` pairs swapped, already with output rows ascending. Only
+    the upper half of the kernel is searched and no ``[K, N]`` int64 table is built (``out_table``
+    builds it on demand).
+    """
+    for k_ in ks:
+        if k_ % 2 == 0 or k_ < 1:
+            raise ValueError(f"submanifold kernels need odd sizes, got {ks}")
+    if min(dil) < 1:
+        raise ValueError(f"dilation must be >= 1, got {dil}")
+    device = keys.device
+    n = keys.numel()
+    K = ks[0] * ks[1] * ks[2]
+    half, width = K // 2, n + 1
+    rows = torch.arange(n, device=device)
+    padded = torch.cat([keys, keys.new_full((1,), torch.iinfo(torch.int64).max)])
+    valid = torch.zeros((K, width), dtype=torch.bool, device=device)
+    upper = torch.empty((K - half - 1, width), dtype=torch.long, device=device)
+    upper[:, n] = 0
+    for k, pos, hit in _upper_walk(keys, padded, rows, ks, dil):
+        valid[k, :n] = hit
+        upper[k - half - 1, :n] = pos
+    flat_u = valid[half + 1:].reshape(-1).nonzero().squeeze(1)      # offset-major, out ascending
+    in_u = upper.view(-1).index_select(0, flat_u)
+    out_u = torch.fmod(flat_u, width)
+    ptr_u = torch.searchsorted(flat_u, torch.arange(K - half, device=device) * width).tolist()
+    # lower offset k' = K - 1 - k has the pairs of upper offset k swapped (upper row r = half - 1 - k')
+    segs = [slice(ptr_u[half - 1 - kp], ptr_u[half - kp]) for kp in range(half)]
+    counts_l = [sg.stop - sg.start for sg in segs]
+    out_l = torch.cat([in_u[sg] for sg in segs]) if half else in_u[:0]
+    in_l = torch.cat([out_u[sg] for sg in segs]) if half else out_u[:0]
+    n_l = out_l.numel()
+    flat_l = torch.repeat_interleave(torch.arange(half, device=device) * width,
+                                     torch.tensor(counts_l, dtype=torch.long, device=device), output_size=n_l) + out_l
+    valid.view(-1).index_fill_(0, flat_l, True)
+    in_idx = torch.cat([in_l, in_u])
+    out_idx = torch.cat([out_l, out_u])
+    flat = torch.cat([flat_l, flat_u + (half + 1) * width])
+    ptr = [0]
+    for c in counts_l + [0] + [ptr_u[r + 1] - ptr_u[r] for r in range(K - half - 1)]:
+        ptr.append(ptr[-1] + c)
+    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, flat_valid=(valid, flat))
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:

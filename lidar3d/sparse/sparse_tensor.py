@@ -76,7 +76,7 @@ class SparseTensor:
         Columns follow offsets (dx, dy, dz) lexicographic from -r to r, so column ``K // 2`` is the
         voxel itself. Cached in the shared kernel-map cache (the same map the convs use).
         """
-        return self.submanifold_map(kernel_size, dilation).table
+        return self.submanifold_map(kernel_size, dilation).out_table()
 
     def dense(self, spatial_shape: Optional[Sequence[int]] = None, channels_first: bool = True) -> torch.Tensor:
         """Dense grid ``[B, C, X, Y, Z]`` (or ``[B, X, Y, Z, C]``); empty voxels are 0.
