@@ -104,7 +104,13 @@ class KernelMap:
         if P == 0:
             self._groups[key] = (src, [])
             return self._groups[key]
-        per_row = torch.bincount(dst, minlength=n_dst)
+        rank_table = None
+        if self.flat_valid is not None and not transposed:
+            # submanifold, forward: the validity mask gives ranks and per-row counts without a bincount
+            rank_table = _exclusive_count(self.flat_valid[0])
+            per_row = (rank_table[K - 1, :n_dst] + self.flat_valid[0][K - 1, :n_dst]).long()
+        else:
+            per_row = torch.bincount(dst, minlength=n_dst)
         row_start = torch.cumsum(per_row, 0) - per_row            # pairs with a smaller destination
         n_chunks = -(-P // budget_pairs)
         cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
@@ -136,9 +142,11 @@ class KernelMap:
             hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
             hits[flat] = True
             hits = hits.view(K, n_dst)
-        rank = _exclusive_count(hits).view(-1)[flat]
-        order = torch.empty_like(dst)
-        order[row_start[dst] + rank.long()] = pos
+        if rank_table is None:
+            rank_table = _exclusive_count(hits)
+        slot = row_start.index_select(0, dst)
+        slot += rank_table.view(-1).index_select(0, flat)
+        order = torch.empty_like(dst).index_copy_(0, slot, pos)
         edges_l, bounds_l = edges.tolist(), bounds.tolist()
         base_l, pairs_l, start_l = base.tolist(), chunk_pairs.tolist(), seg_start.tolist()
         chunks = []
@@ -173,7 +181,7 @@ def _exclusive_count(hits: torch.Tensor) -> torch.Tensor:
     One in-place add per offset; on CPU about 10x faster than ``torch.cumsum`` along dim 0.
     """
     K = hits.shape[0]
-    dtype = torch.uint8 if K <= 256 else torch.int32
+    dtype = torch.uint8 if K < 256 else torch.int32   # K - 1 + 1 must fit (callers add the last row)
     rank = torch.empty(hits.shape, dtype=dtype, device=hits.device)
     rank[0].zero_()
     for k in range(1, K):
