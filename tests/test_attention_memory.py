@@ -11,29 +11,7 @@ import torch
 from lidar3d.attention import Tokens
 from lidar3d.attention.surface_tokens import surface_voxel_tokens
 from lidar3d.registry import ATTENTION, build
-
-
-class SavedBytes:
-    """Bytes of unique storages that autograd saves for backward inside the context."""
-
-    def __init__(self):
-        self.bytes = 0
-        self._seen = set()
-
-    def _pack(self, t):
-        storage = t.untyped_storage()
-        if storage._cdata not in self._seen:  # views of one storage count once
-            self._seen.add(storage._cdata)
-            self.bytes += storage.nbytes()
-        return t
-
-    def __enter__(self):
-        self._ctx = torch.autograd.graph.saved_tensors_hooks(self._pack, lambda t: t)
-        self._ctx.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self._ctx.__exit__(*exc)
+from lidar3d.utils import SavedTensorBytes
 
 
 def block_of(att, channels=64, layers=6):
@@ -49,7 +27,7 @@ def saved_bytes(block, tokens, device):
         topology = topology.to("meta")
         tokens = Tokens(torch.empty(tokens.feats.shape, device="meta"), tokens.pos.to("meta"),
                         tokens.batch.to("meta"))
-    with SavedBytes() as counter:
+    with SavedTensorBytes() as counter:
         block(tokens, topology)
     return counter.bytes
 

@@ -20,7 +20,7 @@ import time
 
 import torch
 
-from .common import write_section
+from .common import SavedTensorBytes, write_section
 
 DEFAULT_SIZES = "1000,2000,4000,8000,16000,32000,64000,100000"
 TYPES = "Full,Local,BigBird,GHA"
@@ -42,26 +42,6 @@ def add_arguments(parser):
     parser.add_argument("--figure", default="docs/img/attention_memory.png")
 
 
-class _SavedBytes:
-    def __init__(self):
-        self.bytes, self._seen = 0, set()
-
-    def _pack(self, t):
-        st = t.untyped_storage()
-        if st._cdata not in self._seen:
-            self._seen.add(st._cdata)
-            self.bytes += st.nbytes()
-        return t
-
-    def __enter__(self):
-        self._ctx = torch.autograd.graph.saved_tensors_hooks(self._pack, lambda t: t)
-        self._ctx.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self._ctx.__exit__(*exc)
-
-
 def _block(att, args, device):
     from lidar3d.registry import ATTENTION, build
     torch.manual_seed(0)
@@ -75,7 +55,7 @@ def _saved_bytes_meta(block, tokens, topology) -> int:
     meta_block = copy.deepcopy(block).to("meta")
     meta_tokens = Tokens(torch.empty(tokens.feats.shape, device="meta"), tokens.pos.to("meta"),
                          tokens.batch.to("meta"))
-    with _SavedBytes() as counter:
+    with SavedTensorBytes() as counter:
         meta_block(meta_tokens, topology.to("meta"))
     return counter.bytes
 

@@ -11,6 +11,8 @@ from typing import Callable, Dict, List
 
 import torch
 
+from lidar3d.utils import SavedTensorBytes  # noqa: F401  (re-exported for the benchmarks)
+
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BENCH_MD = os.path.join(REPO, "docs", "benchmarks.md")
 
@@ -32,33 +34,6 @@ def median_time(fn: Callable[[], object], repeat: int = 5, warmup: int = 1, devi
         sync(device)
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
-
-
-class SavedTensorBytes:
-    """Context manager counting bytes that autograd saves for backward (unique storages)."""
-
-    def __init__(self):
-        self.bytes = 0
-        self._seen = set()
-
-    def _pack(self, t: torch.Tensor):
-        try:
-            key = (t.untyped_storage().data_ptr(), t.untyped_storage().nbytes())
-        except RuntimeError:
-            key = (id(t), t.numel() * t.element_size())
-        if key not in self._seen:
-            self._seen.add(key)
-            self.bytes += key[1]
-        return t
-
-    def __enter__(self):
-        self._ctx = torch.autograd.graph.saved_tensors_hooks(self._pack, lambda t: t)
-        self._ctx.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        self._ctx.__exit__(*exc)
-        return False
 
 
 def machine_info() -> Dict[str, str]:
