@@ -354,21 +354,26 @@ def _presorted_submanifold_map(keys: torch.Tensor, ks, dil) -> KernelMap:
         valid[k, :n] = hit
         upper[k - half - 1, :n] = pos
     flat_u = valid[half + 1:].reshape(-1).nonzero().squeeze(1)      # offset-major, out ascending
-    in_u = upper.view(-1).index_select(0, flat_u)
-    out_u = torch.fmod(flat_u, width)
+    U = flat_u.numel()
+    # layout [lower offsets 0 .. half - 1 | upper offsets half + 1 .. K - 1]; both halves hold U pairs
+    in_idx = torch.empty(2 * U, dtype=torch.long, device=device)
+    out_idx = torch.empty_like(in_idx)
+    flat = torch.empty_like(in_idx)
+    in_u = torch.index_select(upper.view(-1), 0, flat_u, out=in_idx[U:])
+    out_u = torch.fmod(flat_u, width, out=out_idx[U:])
+    torch.add(flat_u, (half + 1) * width, out=flat[U:])
     ptr_u = torch.searchsorted(flat_u, torch.arange(K - half, device=device) * width).tolist()
     # lower offset k' = K - 1 - k has the pairs of upper offset k swapped (upper row r = half - 1 - k')
     segs = [slice(ptr_u[half - 1 - kp], ptr_u[half - kp]) for kp in range(half)]
     counts_l = [sg.stop - sg.start for sg in segs]
-    out_l = torch.cat([in_u[sg] for sg in segs]) if half else in_u[:0]
-    in_l = torch.cat([out_u[sg] for sg in segs]) if half else out_u[:0]
-    n_l = out_l.numel()
-    flat_l = torch.repeat_interleave(torch.arange(half, device=device) * width,
-                                     torch.tensor(counts_l, dtype=torch.long, device=device), output_size=n_l) + out_l
+    out_l, in_l = out_idx[:U], in_idx[:U]
+    if half:
+        torch.cat([in_u[sg] for sg in segs], out=out_l)
+        torch.cat([out_u[sg] for sg in segs], out=in_l)
+    row_base = torch.repeat_interleave(torch.arange(half, device=device) * width,
+                                       torch.tensor(counts_l, dtype=torch.long, device=device), output_size=U)
+    flat_l = torch.add(row_base, out_l, out=flat[:U])
     valid.view(-1).index_fill_(0, flat_l, True)
-    in_idx = torch.cat([in_l, in_u])
-    out_idx = torch.cat([out_l, out_u])
-    flat = torch.cat([flat_l, flat_u + (half + 1) * width])
     ptr = [0]
     for c in counts_l + [0] + [ptr_u[r + 1] - ptr_u[r] for r in range(K - half - 1)]:
         ptr.append(ptr[-1] + c)
