@@ -360,9 +360,13 @@ def _presorted_submanifold_map(keys: torch.Tensor, ks, dil) -> KernelMap:
     out_idx = torch.empty_like(in_idx)
     flat = torch.empty_like(in_idx)
     in_u = torch.index_select(upper.view(-1), 0, flat_u, out=in_idx[U:])
-    out_u = torch.fmod(flat_u, width, out=out_idx[U:])
     torch.add(flat_u, (half + 1) * width, out=flat[U:])
     ptr_u = torch.searchsorted(flat_u, torch.arange(K - half, device=device) * width).tolist()
+    counts_u = [ptr_u[r + 1] - ptr_u[r] for r in range(K - half - 1)]
+    # out row = flat - r * width (a repeat_interleave + sub is cheaper than an int64 fmod)
+    row_base_u = torch.repeat_interleave(torch.arange(K - half - 1, device=device) * width,
+                                         torch.tensor(counts_u, dtype=torch.long, device=device), output_size=U)
+    out_u = torch.sub(flat_u, row_base_u, out=out_idx[U:])
     # lower offset k' = K - 1 - k has the pairs of upper offset k swapped (upper row r = half - 1 - k')
     segs = [slice(ptr_u[half - 1 - kp], ptr_u[half - kp]) for kp in range(half)]
     counts_l = [sg.stop - sg.start for sg in segs]
@@ -375,7 +379,7 @@ def _presorted_submanifold_map(keys: torch.Tensor, ks, dil) -> KernelMap:
     flat_l = torch.add(row_base, out_l, out=flat[:U])
     valid.view(-1).index_fill_(0, flat_l, True)
     ptr = [0]
-    for c in counts_l + [0] + [ptr_u[r + 1] - ptr_u[r] for r in range(K - half - 1)]:
+    for c in counts_l + [0] + counts_u:
         ptr.append(ptr[-1] + c)
     return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, flat_valid=(valid, flat))
 
