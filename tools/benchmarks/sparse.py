@@ -156,7 +156,9 @@ def run(args):
         cols += ["saved_MB", "saved_B_per_voxel"]
         body = ("SubMConv3d 3x3x3 C->C on surface voxels (room: floor, walls, spheres), "
                 f"device {args.device}; times in ms are medians of {args.repeat} interleaved runs; "
-                "ratio = ours / spconv 2.3.8 (< 1 is faster); saved = bytes autograd keeps for backward.\n\n"
+                "ratio = ours / spconv 2.3.8 (< 1 is faster); saved = bytes autograd keeps for backward; "
+                "max_abs_diff = ours vs spconv output (spconv's CPU conv is not deterministic with more than "
+                "one thread: identical calls differ by up to ~0.7, so large values there are spconv's).\n\n"
                 + markdown_table(rows, cols)
                 + f"\nMinkUNet-sized stack (MinkUNet34 widths, {stack['conv_layers']} sparse convs, "
                   f"{stack['voxels']} voxels, eval forward): {stack['forward_ms']:.0f} ms, kernel maps built "
