@@ -5,6 +5,8 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
+from .figure import axes_for, finish
+
 
 def plot_laser2d_sample(sample: Dict[str, Any], path: Optional[str] = None, ax=None, extent: float = 10.0,
                         detections: Optional[Dict[str, np.ndarray]] = None, title: Optional[str] = None):
@@ -13,18 +15,13 @@ def plot_laser2d_sample(sample: Dict[str, Any], path: Optional[str] = None, ax=N
     Visible persons are green circles of 0.5 m radius, invisible ones grey dashed; ``detections``
     (``centers [K, 2]``, ``scores [K]``) are red crosses. Writes a PNG when ``path`` is given.
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Circle
 
     scans = np.asarray(sample["scans"])
     angles = np.asarray(sample["scan_angles"])
     meta = sample.get("meta", {})
     no_ret = meta.get("no_return_value")
-    own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(7, 7), dpi=110)
+    ax, own = axes_for(ax, figsize=(7, 7))
     t_count = len(scans)
     for t, scan in enumerate(scans):
         valid = np.ones(len(scan), bool) if no_ret is None else ~np.isclose(scan, no_ret)
@@ -49,9 +46,4 @@ def plot_laser2d_sample(sample: Dict[str, Any], path: Optional[str] = None, ax=N
     ax.set_ylabel("x (m, forward)")
     ax.set_title(title or f"{meta.get('dataset', '')} {meta.get('preset', '')} seq {meta.get('seq_id', '')} "
                  f"frame {meta.get('frame_id', '')} ({meta.get('layout', '')})", fontsize=9)
-    if own:
-        fig.tight_layout()
-        if path:
-            fig.savefig(path)
-        plt.close(fig)
-    return ax
+    return finish(ax, own, path)

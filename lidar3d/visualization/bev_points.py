@@ -5,6 +5,8 @@ from typing import Any, Dict, Optional, Sequence
 
 import numpy as np
 
+from .figure import axes_for, finish
+
 
 def box_corners_bev(boxes: np.ndarray) -> np.ndarray:
     """BEV corners [M, 4, 2] of boxes [M, 7] (x, y, z, dx, dy, dz, yaw), counter-clockwise."""
@@ -46,9 +48,7 @@ def plot_points_bev(sample: Dict[str, Any], path: Optional[str] = None, ax=None,
         col[sem < 0] = (0.2, 0.2, 0.2, 1.0)
     else:
         col, cmap = p[:, 2], "viridis"
-    own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(8, 8), dpi=110)
+    ax, own = axes_for(ax, figsize=(8, 8))
     order = np.argsort(p[:, 2], kind="stable")  # draw high points last, like looking down
     ax.scatter(p[order, 0], p[order, 1], c=col[order] if cmap is None else col[order], cmap=cmap,
                s=point_size, linewidths=0)
@@ -69,26 +69,16 @@ def plot_points_bev(sample: Dict[str, Any], path: Optional[str] = None, ax=None,
     meta = sample.get("meta", {})
     ax.set_title(title or f"{meta.get('dataset', '')} {meta.get('room_type', meta.get('preset', ''))} "
                  f"frame {meta.get('frame_id', '')}", fontsize=9)
-    if own:
-        fig.tight_layout()
-        if path:
-            fig.savefig(path)
-        plt.close(fig)
-    return ax
+    return finish(ax, own, path)
 
 
 def plot_points_side(sample: Dict[str, Any], path: Optional[str] = None, ax=None, axis: int = 0,
                      max_points: int = 60000, title: Optional[str] = None):
     """Side view (``axis`` 0: x-z, 1: y-z) coloured like :func:`plot_points_bev` with 'auto'."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     pts = np.asarray(sample["points"], dtype=np.float64)
     p = pts[np.linspace(0, len(pts) - 1, min(max_points, len(pts))).astype(np.int64)] if len(pts) else pts
-    own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(10, 4), dpi=110)
+    ax, own = axes_for(ax, figsize=(10, 4))
     if p.shape[1] >= 6:
         col = np.clip(p[:, 3:6] / (255.0 if p[:, 3:6].max() > 1.5 else 1.0), 0, 1)
         ax.scatter(p[:, axis], p[:, 2], c=col, s=0.5, linewidths=0)
@@ -99,9 +89,4 @@ def plot_points_side(sample: Dict[str, Any], path: Optional[str] = None, ax=None
     ax.set_ylabel("z (m)")
     if title:
         ax.set_title(title, fontsize=9)
-    if own:
-        fig.tight_layout()
-        if path:
-            fig.savefig(path)
-        plt.close(fig)
-    return ax
+    return finish(ax, own, path)

@@ -6,13 +6,12 @@ from typing import Any, Dict, Optional
 
 import numpy as np
 
+from .figure import axes_for, finish
+
 
 def plot_camera_view(sample: Dict[str, Any], path: Optional[str] = None, ax=None, title: Optional[str] = None):
     """Draw ``points`` projected by ``meta['calib']`` (K, T_cam_from_lidar), ``gt_bboxes_2d`` and
     ``meta['image_detections']``. Writes a PNG when ``path`` is given."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     from matplotlib.patches import Rectangle
 
     meta = sample["meta"]
@@ -24,9 +23,7 @@ def plot_camera_view(sample: Dict[str, Any], path: Optional[str] = None, ax=None
     front = cam[:, 2] > 0.3
     uv = (cam[front] @ K.T)[:, :2] / cam[front, 2:3]
     inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-    own = ax is None
-    if own:
-        fig, ax = plt.subplots(figsize=(10, 10 * h / w + 0.6), dpi=110)
+    ax, own = axes_for(ax, figsize=(10, 10 * h / w + 0.6))
     ax.scatter(uv[inside, 0], uv[inside, 1], c=np.log(cam[front][inside, 2]), cmap="turbo_r", s=1, linewidths=0)
     for b in np.asarray(sample.get("gt_bboxes_2d", np.zeros((0, 4)))):
         ax.add_patch(Rectangle((b[0], b[1]), b[2] - b[0], b[3] - b[1], fill=False, ec="tab:green", lw=1.2))
@@ -39,9 +36,4 @@ def plot_camera_view(sample: Dict[str, Any], path: Optional[str] = None, ax=None
     ax.set_aspect("equal")
     ax.set_title(title or f"{meta.get('dataset', '')} {meta.get('preset', '')} camera, seq {meta.get('seq_id', '')} "
                  f"frame {meta.get('frame_id', '')}: true boxes green, detector red", fontsize=9)
-    if own:
-        fig.tight_layout()
-        if path:
-            fig.savefig(path)
-        plt.close(fig)
-    return ax
+    return finish(ax, own, path)
