@@ -105,7 +105,8 @@ def test_bad_coords_raise():
 @pytest.mark.parametrize("budget", [64, 10 ** 6])
 def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, transposed, budget):
     """The conv's chunk layout holds every pair once, chunk-major by offset, and its embedding-bag
-    order lists each chunk's buffer rows by destination (offsets ascending within a destination)."""
+    order lists each chunk's buffer rows by destination (a submanifold map's transposed layout is
+    its forward one with mirrored offsets, so there offsets descend within a destination)."""
     c = surface_voxels(1500, batch_size=2, seed=5)
     if kind == "subm_sorted":
         km = build_submanifold_map(c[torch.argsort(coord_keys(c))])
@@ -118,6 +119,7 @@ def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, tra
     src, dst = (km.out_idx, km.in_idx) if transposed else (km.in_idx, km.out_idx)
     expected = sorted(zip(dst.tolist(), ks.tolist(), src.tolist()))
     layout = km.dst_chunks(transposed, budget)
+    mirrored = transposed and kind != "strided"
     assert (len(layout.chunks) > 1) == (budget == 64)
     rows, seen = 0, []
     for r0, r1, p0, n_pairs, segments, order, offsets in layout.chunks:
@@ -131,8 +133,8 @@ def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, tra
             lay_k[s:e] = [k] * (e - s)
         assert sorted(order.tolist()) == list(range(n_pairs))
         by_dst = [(lay_dst[q], lay_k[q], lay_src[q]) for q in order.tolist()]
-        assert by_dst == sorted(by_dst)
+        assert by_dst == sorted(by_dst, key=lambda t: (t[0], -t[1] if mirrored else t[1]))
         counts = torch.bincount(torch.tensor(lay_dst, dtype=torch.long) - r0, minlength=r1 - r0)
         assert torch.equal(offsets, torch.cumsum(counts, 0) - counts)
         seen += by_dst
-    assert rows == n_dst and seen == expected
+    assert rows == n_dst and sorted(seen) == expected

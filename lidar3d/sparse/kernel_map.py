@@ -2,10 +2,11 @@
 
 Two builders, both vectorised over voxels (the only Python loops run over kernel offsets):
 
-* :func:`build_submanifold_map` — output sites = input sites. Keys are sorted once; for each
-  (dx, dy) column of the kernel one ``searchsorted`` finds where the z-run of neighbours starts and
-  the whole run of ``kz`` offsets is read off the next sorted entries. Only half the columns are
-  searched: ``j`` is the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
+* :func:`build_submanifold_map` — output sites = input sites, held as the neighbour table
+  ``[K, N]``. Keys are sorted once (not at all when already sorted); for each (dx, dy) column of
+  the kernel one ``searchsorted`` finds where the z-run of neighbours starts and the whole run of
+  ``kz`` offsets is read off the next sorted entries. Only half the columns are searched: ``j`` is
+  the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
 * :func:`build_strided_map` — output sites ``o`` with ``o * stride - padding + k * dilation`` an
   input site; the pairs come straight from enumerating each input's candidate outputs, no search.
 """
@@ -27,29 +28,24 @@ class KernelMap:
         n_in, n_out: number of input and output sites.
         identity_offset: offset whose pairs are ``(i, i)`` for every site (submanifold centre);
             those pairs are not stored and the conv applies that weight as a dense matmul per chunk.
-        table: int64 ``[n_out, K]`` input row per (output, offset), -1 where inactive (submanifold
-            maps only; built lazily for strided maps by :meth:`out_table`).
     """
 
-    def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, identity_offset=None, table=None,
-                 sorted_by: str = "out", flat_valid=None):
+    identity_offset = None
+
+    def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, sorted_by: str = "out"):
         self.in_idx = in_idx
         self.out_idx = out_idx
         self.ptr = list(ptr)
         self.n_in = int(n_in)
         self.n_out = int(n_out)
         self.kernel_volume = int(kernel_volume)
-        self.identity_offset = identity_offset
-        self.table = table
         self.sorted_by = sorted_by  # which row index ascends within each offset's pairs
-        # submanifold only: (valid bool [K, n + 1], flat int64 [P]) with pair p at flat position
-        # k * (n + 1) + out_idx[p] of valid; lets the chunk layout skip recomputing both
-        self.flat_valid = flat_valid
+        self.table = None
         self._groups = {}
 
     def __repr__(self) -> str:
-        return (f"KernelMap(n_in={self.n_in}, n_out={self.n_out}, K={self.kernel_volume}, "
-                f"pairs={len(self.in_idx) + (self.n_in if self.identity_offset is not None else 0)})")
+        return f"{type(self).__name__}(n_in={self.n_in}, n_out={self.n_out}, K={self.kernel_volume}, " \
+               f"pairs={self.num_pairs()})"
 
     def pairs(self, k: int) -> Tuple[torch.Tensor, torch.Tensor]:
         """``(in_rows, out_rows)`` of offset ``k`` (identity offset: empty; handle separately)."""
@@ -62,25 +58,11 @@ class KernelMap:
         key = ("pairs", transposed)
         if key not in self._groups:
             src, dst = (self.out_idx, self.in_idx) if transposed else (self.in_idx, self.out_idx)
-            want = "in" if transposed else "out"
-            ptr = self.ptr
-            if self.sorted_by != want:
-                K = self.kernel_volume
-                if self.identity_offset is not None and transposed:
-                    # submanifold: offset k run backwards has the pairs of the mirror K - 1 - k,
-                    # which are stored with (their) output rows ascending
-                    parts = [slice(self.ptr[K - 1 - k], self.ptr[K - k]) for k in range(K)]
-                    src = torch.cat([self.in_idx[p] for p in parts])
-                    dst = torch.cat([self.out_idx[p] for p in parts])
-                    ptr = [0]
-                    for p in parts:
-                        ptr.append(ptr[-1] + p.stop - p.start)
-                else:
-                    n_dst = self.n_in if transposed else self.n_out
-                    k_ids = _offset_ids(self.ptr, dst.device)
-                    perm = torch.argsort(k_ids * n_dst + dst)
-                    src, dst = src[perm], dst[perm]
-            self._groups[key] = (src, dst, list(ptr))
+            if self.sorted_by != ("in" if transposed else "out"):
+                n_dst = self.n_in if transposed else self.n_out
+                perm = torch.argsort(_offset_ids(self.ptr, dst.device) * n_dst + dst)
+                src, dst = src[perm], dst[perm]
+            self._groups[key] = (src, dst, list(self.ptr))
         return self._groups[key]
 
     def dst_chunks(self, transposed: bool, budget_pairs: int) -> "ChunkLayout":
@@ -106,9 +88,12 @@ class KernelMap:
             layout = ChunkLayout(src, [(0, n_dst, 0, 0, [], None, None)] if n_dst else [], lambda: dst)
             self._groups[key] = layout
             return layout
-        hits, flat, width = self._direction_mask(transposed, dst, ptr, n_dst)
-        rank = _exclusive_count(hits)                              # [K, width] small ints
-        per_row = (rank[K - 1, :n_dst] + hits[K - 1, :n_dst]).long()
+        flat = _offset_ids(ptr, device) * n_dst + dst              # ascending: pairs are offset-major
+        hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
+        hits[flat] = True
+        hits = hits.view(K, n_dst)
+        rank = _exclusive_count(hits)                              # [K, n_dst] small ints
+        per_row = (rank[K - 1] + hits[K - 1]).long()
         row_start = torch.cumsum(per_row, 0) - per_row            # pairs with a smaller destination
         n_chunks = -(-P // budget_pairs)
         if n_chunks == 1:
@@ -116,8 +101,8 @@ class KernelMap:
         else:
             cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
             edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n_dst)]))
-            # flat = k * width + dst ascends over all pairs: one search gives every (offset, edge) bound
-            bounds = torch.searchsorted(flat, (torch.arange(K, device=device) * width)[:, None] + edges[None, :])
+            # one search gives every (offset, edge) bound
+            bounds = torch.searchsorted(flat, (torch.arange(K, device=device) * n_dst)[:, None] + edges[None, :])
             edges, bounds = edges.tolist(), bounds.tolist()
         slot = row_start.index_select(0, dst)
         slot += rank.view(-1).index_select(0, flat)
@@ -133,8 +118,7 @@ class KernelMap:
                 if size:
                     segments.append((k, start, start + size))
                     start += size
-            if start or edges[c + 1] > edges[c]:
-                chunks.append([edges[c], edges[c + 1], p0, start, segments])
+            chunks.append([edges[c], edges[c + 1], p0, start, segments])
             p0 += start
 
         def reorder(t):
@@ -143,36 +127,18 @@ class KernelMap:
             pieces = t.split(sizes)
             return torch.cat([pieces[i] for i in chunk_major])
 
-        order = torch.empty_like(slot).index_copy_(0, reorder(slot), torch.arange(P, device=device))
+        order = torch.empty_like(slot).scatter_(0, reorder(slot), torch.arange(P, device=device))
         for chunk in chunks:
             r0, r1, p0, n_pairs = chunk[:4]
-            local_order, local_offsets = order[p0:p0 + n_pairs], row_start[r0:r1]
+            local_order = order[p0:p0 + n_pairs]
+            local_offsets = row_start[r0:r1]
             if p0:
-                local_order, local_offsets = local_order - p0, local_offsets - p0
+                local_order -= p0
+                local_offsets = local_offsets - p0
             chunk += [local_order, local_offsets]
         layout = ChunkLayout(reorder(src), [tuple(ch) for ch in chunks], lambda: reorder(dst))
         self._groups[key] = layout
         return layout
-
-    def _direction_mask(self, transposed: bool, dst: torch.Tensor, ptr, n_dst: int):
-        """``(hits bool [K, width], flat int64 [P], width)``: ``hits[k, d]`` says whether offset
-        ``k`` (run in this direction) reaches destination ``d``; pair ``p`` sits at flat position
-        ``flat[p] = k * width + dst[p]`` of ``hits`` (ascending, since pairs are offset-major)."""
-        K = self.kernel_volume
-        if self.flat_valid is not None:
-            valid, flat = self.flat_valid                          # submanifold: [K, n + 1]
-            width = valid.shape[1]
-            if not transposed:
-                return valid, flat, width
-            # offset k backwards = mirror K - 1 - k forwards: destination d is reached iff d has
-            # an active neighbour at the mirror offset
-            k_of = _offset_ids(ptr, dst.device)
-            return valid.flip(0), k_of * width + dst, width
-        k_of = _offset_ids(ptr, dst.device)
-        flat = k_of * n_dst + dst
-        hits = torch.zeros(K * n_dst, dtype=torch.bool, device=dst.device)
-        hits[flat] = True
-        return hits.view(K, n_dst), flat, n_dst
 
     def num_pairs(self) -> int:
         return int(self.in_idx.numel()) + (self.n_in if self.identity_offset is not None else 0)
@@ -181,12 +147,74 @@ class KernelMap:
         """int64 ``[n_out, K]``: input row feeding each output at each offset, -1 where none."""
         if self.table is None:
             table = torch.full((self.n_out, self.kernel_volume), -1, dtype=torch.long, device=self.in_idx.device)
-            ks = _offset_ids(self.ptr, self.in_idx.device)
-            table[self.out_idx, ks] = self.in_idx
-            if self.identity_offset is not None:
-                table[:, self.identity_offset] = torch.arange(self.n_out, device=table.device)
+            table[self.out_idx, _offset_ids(self.ptr, self.in_idx.device)] = self.in_idx
             self.table = table
         return self.table
+
+
+class SubmanifoldMap(KernelMap):
+    """Kernel map of a submanifold conv (outputs = inputs), held as its neighbour table.
+
+    ``padded_table`` int64 ``[K, N + 1]``: entry ``[k, i]`` is the row of site ``i``'s neighbour at
+    offset ``k`` (-1 where inactive); the last column is all -1, so flat indices ``k * (N + 1) + i``
+    address it directly. The conv reads the table through :meth:`dst_chunks`; the pair lists
+    (``in_idx``, ``out_idx``, ``ptr``, offset-major with output rows ascending) are derived on first
+    use. Offset ``k`` run backwards has the pairs of the mirror ``K - 1 - k`` run forwards, so one
+    chunk layout serves both directions.
+    """
+
+    def __init__(self, padded_table: torch.Tensor):
+        K, width = padded_table.shape
+        self.padded_table = padded_table
+        self.n_in = self.n_out = width - 1
+        self.kernel_volume = K
+        self.identity_offset = K // 2
+        self.sorted_by = "out"
+        self.table = padded_table[:, :width - 1].t()
+        self._groups = {}
+        self._valid = None
+        self._pair_lists = None
+
+    @property
+    def valid(self) -> torch.Tensor:
+        """bool ``[K, N + 1]``: where the table has a pair (the identity offset excluded)."""
+        if self._valid is None:
+            valid = self.padded_table >= 0
+            valid[self.identity_offset] = False
+            self._valid = valid
+        return self._valid
+
+    def _pairs_from_table(self):
+        if self._pair_lists is None:
+            width = self.n_in + 1
+            flat = self.valid.view(-1).nonzero().squeeze(1)  # k * width + out_row: offset-major, out ascending
+            in_idx = self.padded_table.view(-1).index_select(0, flat)
+            out_idx = torch.fmod(flat, width)
+            ptr = torch.searchsorted(flat, torch.arange(self.kernel_volume + 1, device=flat.device) * width)
+            self._pair_lists = (in_idx, out_idx, ptr.tolist())
+        return self._pair_lists
+
+    in_idx = property(lambda self: self._pairs_from_table()[0])
+    out_idx = property(lambda self: self._pairs_from_table()[1])
+    ptr = property(lambda self: self._pairs_from_table()[2])
+
+    def num_pairs(self) -> int:
+        return int(self.valid.sum()) + self.n_in
+
+    def out_table(self) -> torch.Tensor:
+        return self.table
+
+    def dst_chunks(self, transposed: bool, budget_pairs: int) -> "ChunkLayout":
+        """:meth:`KernelMap.dst_chunks` read off the table; the transposed layout is the forward one
+        with offset ``k`` relabelled ``K - 1 - k`` (same rows, same order, no extra work)."""
+        key = ("chunks", transposed, budget_pairs)
+        if key not in self._groups:
+            if transposed:
+                K = self.kernel_volume
+                self._groups[key] = self.dst_chunks(False, budget_pairs).relabelled(lambda k: K - 1 - k)
+            else:
+                self._groups[key] = _table_layout(self.padded_table, self.valid, budget_pairs)
+        return self._groups[key]
 
 
 class ChunkLayout:
@@ -214,6 +242,68 @@ class ChunkLayout:
         if self._dst is None:
             self._dst = self._make_dst()
         return self._dst
+
+    def relabelled(self, offset_of) -> "ChunkLayout":
+        """The same layout with segment offset ``k`` read as ``offset_of(k)`` (tensors shared)."""
+        chunks = [(r0, r1, p0, n, [(offset_of(k), s, e) for k, s, e in segments], order, offsets)
+                  for r0, r1, p0, n, segments, order, offsets in self.chunks]
+        return ChunkLayout(self.src, chunks, lambda: self.dst)
+
+
+def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -> ChunkLayout:
+    """The forward :class:`ChunkLayout` of a submanifold map from its padded table ``[K, N + 1]``
+    and validity mask: per chunk of output rows, one ``nonzero`` of the mask's columns lists the
+    pairs offset-major (the chunk-major layout directly), the table gives their sources, and the
+    counting-sort slots give the embedding-bag order."""
+    K, width = table.shape
+    n = width - 1
+    device = table.device
+    empty = table.new_empty(0)
+    if n == 0:
+        return ChunkLayout(empty, [], lambda: empty)
+    rank = _exclusive_count(valid)                                 # [K, width] small ints
+    per_row = (rank[K - 1, :n] + valid[K - 1, :n]).long()
+    row_start = torch.cumsum(per_row, 0)
+    P = int(row_start[-1])
+    row_start -= per_row                                           # pairs with a smaller destination
+    if P == 0:
+        return ChunkLayout(empty, [(0, n, 0, 0, [], None, None)], lambda: empty)
+    n_chunks = -(-P // budget_pairs)
+    if n_chunks == 1:
+        edges = [0, n]
+    else:
+        cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
+        edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n)])).tolist()
+    starts = torch.cat([row_start, row_start.new_full((1,), P)])[edges].tolist()
+    src = torch.empty(P, dtype=torch.long, device=device)
+    order = torch.empty(P, dtype=torch.long, device=device)
+    steps = torch.arange(max(b - a for a, b in zip(starts[:-1], starts[1:])), device=device)
+    flat_table, flat_rank = table.view(-1), rank.view(-1)
+    probes = torch.arange(K + 1, device=device)
+    chunks, segment_ends = [], []
+    for r0, r1, p0, p1 in zip(edges[:-1], edges[1:], starts[:-1], starts[1:]):
+        k_idx, d_idx = valid[:, r0:r1].nonzero().unbind(1)         # offset-major, destinations ascending
+        d_idx = d_idx.contiguous()
+        flat = torch.add(d_idx, k_idx, alpha=width)               # table position, counted from column r0
+        torch.index_select(flat_table[r0:], 0, flat, out=src[p0:p1])
+        offsets = row_start[r0:r1] - p0
+        slot = offsets.index_select(0, d_idx)
+        slot += flat_rank[r0:].index_select(0, flat)
+        local_order = order[p0:p1]
+        local_order.scatter_(0, slot, steps[:p1 - p0])
+        segment_ends.append(torch.searchsorted(k_idx, probes))
+        chunks.append((r0, r1, p0, p1 - p0, local_order, offsets))
+    layout_chunks = []
+    for (r0, r1, p0, m, local_order, offsets), ends in zip(chunks, torch.stack(segment_ends).tolist()):
+        segments = [(k, ends[k], ends[k + 1]) for k in range(K) if ends[k + 1] > ends[k]]
+        layout_chunks.append((r0, r1, p0, m, segments, local_order, offsets))
+
+    def make_dst():
+        dst = torch.empty(P, dtype=torch.long, device=device)
+        for r0, r1, p0, m, *_ in layout_chunks:
+            torch.add(valid[:, r0:r1].nonzero(as_tuple=True)[1], r0, out=dst[p0:p0 + m])
+        return dst
+    return ChunkLayout(src, layout_chunks, make_dst)
 
 
 def _exclusive_count(hits: torch.Tensor) -> torch.Tensor:
@@ -287,17 +377,16 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
     none = torch.full((), -1, dtype=torch.long, device=device)
     for ks_, pos, hit in _upper_walk(keys, padded, inverse, ks, dil):
-        rows_ = table[ks_, :n]
-        if order_pad is None:
-            rows_.copy_(torch.where(hit, pos, none))
-        else:
-            rows_.copy_(order_pad.index_select(0, pos.view(-1)).view(pos.shape).masked_fill_(torch.logical_not(hit), -1))
+        if order_pad is not None:
+            pos = order_pad.index_select(0, pos.view(-1)).view(pos.shape)
+        torch.where(hit, pos, none, out=table[ks_, :n])
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
     # in a dump slot (column n of the row before, or the leading slot)
     half = K // 2
     upper = table[half + 1:, :n]
     target = upper + (torch.arange(half - 1, -1, -1, device=device) * (n + 1) + 1)[:, None]
-    storage.scatter_(0, target.view(-1), rows.expand(half, n).reshape(-1))
+    for r in range(half):
+        storage.scatter_(0, target[r], rows)
     table[half, :n] = rows
     table[:, n] = -1
     return table
@@ -357,83 +446,10 @@ def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: I
     return submanifold_table_t(coords, kernel_size, dilation).t()
 
 
-def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> KernelMap:
-    """Kernel map of a submanifold conv (outputs = inputs); see :func:`submanifold_table_t`.
-
-    Pairs are grouped by offset with output rows ascending; the mirrored offset ``K - 1 - k`` has
-    the same pairs with input and output swapped, which gives the transposed direction for free.
-    """
-    keys = coord_keys(coords)
-    n = keys.numel()
-    if n > 1 and bool((keys[1:] > keys[:-1]).all()):
-        return _presorted_submanifold_map(keys, triple(kernel_size, "kernel_size"), triple(dilation, "dilation"))
-    table = _padded_table_t(coords, kernel_size, dilation)
-    K, width = table.shape
-    n, half = width - 1, K // 2
-    valid = table >= 0
-    valid[half] = False                       # identity pairs are applied as one dense matmul
-    # flat positions k * (n + 1) + out_row, row-major: grouped by offset, output rows ascending
-    flat = valid.view(-1).nonzero().squeeze(1)
-    in_idx = table.view(-1).index_select(0, flat)
-    out_idx = torch.fmod(flat, width)          # flat >= 0, and fmod is cheaper than remainder
-    ptr = torch.searchsorted(flat, torch.arange(K + 1, device=flat.device) * width).tolist()
-    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, table=table[:, :n].t(),
-                     flat_valid=(valid, flat))
-
-
-def _presorted_submanifold_map(keys: torch.Tensor, ks, dil) -> KernelMap:
-    """:func:`build_submanifold_map` for strictly ascending ``keys`` (sorted, unique sites).
-
-    Rows are sorted positions, so the ``+o`` neighbour ``j(i)`` ascends with ``i``: the pairs of
-    the mirror offset ``-o`` are the ``+o`` pairs swapped, already with output rows ascending. Only
-    the upper half of the kernel is searched and no ``[K, N]`` int64 table is built (``out_table``
-    builds it on demand).
-    """
-    for k_ in ks:
-        if k_ % 2 == 0 or k_ < 1:
-            raise ValueError(f"submanifold kernels need odd sizes, got {ks}")
-    if min(dil) < 1:
-        raise ValueError(f"dilation must be >= 1, got {dil}")
-    device = keys.device
-    n = keys.numel()
-    K = ks[0] * ks[1] * ks[2]
-    half, width = K // 2, n + 1
-    rows = torch.arange(n, device=device)
-    padded = torch.cat([keys, keys.new_full((1,), torch.iinfo(torch.int64).max)])
-    valid = torch.zeros((K, width), dtype=torch.bool, device=device)
-    upper = torch.empty((K - half - 1, width), dtype=torch.long, device=device)
-    upper[:, n] = 0
-    for ks_, pos, hit in _upper_walk(keys, padded, rows, ks, dil):
-        valid[ks_, :n] = hit
-        upper[ks_.start - half - 1:ks_.stop - half - 1:ks_.step, :n] = pos
-    flat_u = valid[half + 1:].reshape(-1).nonzero().squeeze(1)      # offset-major, out ascending
-    U = flat_u.numel()
-    # layout [lower offsets 0 .. half - 1 | upper offsets half + 1 .. K - 1]; both halves hold U pairs
-    in_idx = torch.empty(2 * U, dtype=torch.long, device=device)
-    out_idx = torch.empty_like(in_idx)
-    flat = torch.empty_like(in_idx)
-    in_u = torch.index_select(upper.view(-1), 0, flat_u, out=in_idx[U:])
-    torch.add(flat_u, (half + 1) * width, out=flat[U:])
-    ptr_u = torch.searchsorted(flat_u, torch.arange(K - half, device=device) * width).tolist()
-    counts_u = [ptr_u[r + 1] - ptr_u[r] for r in range(K - half - 1)]
-    # out row = flat - r * width (a repeat_interleave + sub is cheaper than an int64 fmod)
-    row_base_u = torch.repeat_interleave(torch.arange(K - half - 1, device=device) * width,
-                                         torch.tensor(counts_u, dtype=torch.long, device=device), output_size=U)
-    out_u = torch.sub(flat_u, row_base_u, out=out_idx[U:])
-    # lower offset k' = K - 1 - k has the pairs of upper offset k swapped (upper row r = half - 1 - k')
-    counts_l = counts_u[::-1]
-    out_l, in_l = out_idx[:U], in_idx[:U]
-    if half:
-        torch.cat(in_u.split(counts_u)[::-1], out=out_l)
-        torch.cat(out_u.split(counts_u)[::-1], out=in_l)
-    row_base = torch.repeat_interleave(torch.arange(half, device=device) * width,
-                                       torch.tensor(counts_l, dtype=torch.long, device=device), output_size=U)
-    flat_l = torch.add(row_base, out_l, out=flat[:U])
-    valid.view(-1).index_fill_(0, flat_l, True)
-    ptr = [0]
-    for c in counts_l + [0] + counts_u:
-        ptr.append(ptr[-1] + c)
-    return KernelMap(in_idx, out_idx, ptr, n, n, K, identity_offset=half, flat_valid=(valid, flat))
+def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> SubmanifoldMap:
+    """Kernel map of a submanifold conv (outputs = inputs) from its neighbour table
+    (:func:`_padded_table_t`); pair lists and chunk layouts are derived from the table on use."""
+    return SubmanifoldMap(_padded_table_t(coords, kernel_size, dilation))
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:
