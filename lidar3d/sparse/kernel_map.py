@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from typing import Sequence, Tuple
 
+import numpy as np
 import torch
 
 from .coords import IntOr3, coord_keys, keys_to_coords, offset_key, triple
@@ -163,16 +164,16 @@ class SubmanifoldMap(KernelMap):
     chunk layout serves both directions.
     """
 
-    def __init__(self, padded_table: torch.Tensor):
+    def __init__(self, padded_table: torch.Tensor, valid: torch.Tensor = None):
         K, width = padded_table.shape
         self.padded_table = padded_table
         self.n_in = self.n_out = width - 1
         self.kernel_volume = K
         self.identity_offset = K // 2
         self.sorted_by = "out"
-        self.table = padded_table[:, :width - 1].t()
+        self.table = None
         self._groups = {}
-        self._valid = None
+        self._valid = valid
         self._pair_lists = None
 
     @property
@@ -188,7 +189,7 @@ class SubmanifoldMap(KernelMap):
         if self._pair_lists is None:
             width = self.n_in + 1
             flat = self.valid.view(-1).nonzero().squeeze(1)  # k * width + out_row: offset-major, out ascending
-            in_idx = self.padded_table.view(-1).index_select(0, flat)
+            in_idx = self.padded_table.view(-1).index_select(0, flat).long()
             out_idx = torch.fmod(flat, width)
             ptr = torch.searchsorted(flat, torch.arange(self.kernel_volume + 1, device=flat.device) * width)
             self._pair_lists = (in_idx, out_idx, ptr.tolist())
@@ -202,6 +203,8 @@ class SubmanifoldMap(KernelMap):
         return int(self.valid.sum()) + self.n_in
 
     def out_table(self) -> torch.Tensor:
+        if self.table is None:
+            self.table = self.padded_table[:, :self.n_in].t().long()
         return self.table
 
     def dst_chunks(self, transposed: bool, budget_pairs: int) -> "ChunkLayout":
@@ -275,28 +278,28 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
         cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
         edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n)])).tolist()
     starts = torch.cat([row_start, row_start.new_full((1,), P)])[edges].tolist()
-    src = torch.empty(P, dtype=torch.long, device=device)
-    order = torch.empty(P, dtype=torch.long, device=device)
-    steps = torch.arange(max(b - a for a, b in zip(starts[:-1], starts[1:])), device=device)
+    src = torch.empty(P, dtype=table.dtype, device=device)
+    slot = torch.empty(P, dtype=torch.long, device=device)   # destination-sorted position of each pair
     flat_table, flat_rank = table.view(-1), rank.view(-1)
     probes = torch.arange(K + 1, device=device)
-    chunks, segment_ends = [], []
-    for r0, r1, p0, p1 in zip(edges[:-1], edges[1:], starts[:-1], starts[1:]):
+    bounds, segment_ends = list(zip(edges[:-1], edges[1:], starts[:-1], starts[1:])), []
+    for r0, r1, p0, p1 in bounds:
         k_idx, d_idx = valid[:, r0:r1].nonzero().unbind(1)         # offset-major, destinations ascending
         d_idx = d_idx.contiguous()
         flat = torch.add(d_idx, k_idx, alpha=width)               # table position, counted from column r0
         torch.index_select(flat_table[r0:], 0, flat, out=src[p0:p1])
-        offsets = row_start[r0:r1] - p0
-        slot = offsets.index_select(0, d_idx)
-        slot += flat_rank[r0:].index_select(0, flat)
-        local_order = order[p0:p1]
-        local_order.scatter_(0, slot, steps[:p1 - p0])
+        torch.index_select(row_start[r0:r1], 0, d_idx, out=slot[p0:p1]).add_(flat_rank[r0:].index_select(0, flat))
         segment_ends.append(torch.searchsorted(k_idx, probes))
-        chunks.append((r0, r1, p0, p1 - p0, local_order, offsets))
+    # chunks are contiguous in both orders, so one scatter inverts all of them
+    order = torch.empty_like(slot).scatter_(0, slot, torch.arange(P, device=device))
     layout_chunks = []
-    for (r0, r1, p0, m, local_order, offsets), ends in zip(chunks, torch.stack(segment_ends).tolist()):
+    for (r0, r1, p0, p1), ends in zip(bounds, torch.stack(segment_ends).tolist()):
+        local_order, offsets = order[p0:p1], row_start[r0:r1]
+        if p0:
+            local_order -= p0
+            offsets = offsets - p0
         segments = [(k, ends[k], ends[k + 1]) for k in range(K) if ends[k + 1] > ends[k]]
-        layout_chunks.append((r0, r1, p0, m, segments, local_order, offsets))
+        layout_chunks.append((r0, r1, p0, p1 - p0, segments, local_order, offsets))
 
     def make_dst():
         dst = torch.empty(P, dtype=torch.long, device=device)
@@ -329,12 +332,13 @@ def _offset_ids(ptr: Sequence[int], device) -> torch.Tensor:
 
 
 def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
-    """Neighbour table ``[K, N]`` (a view of :func:`_padded_table_t` without its -1 column)."""
+    """int64 neighbour table ``[K, N]`` (:func:`_padded_table_t` without its -1 column)."""
     table = _padded_table_t(coords, kernel_size, dilation)
-    return table[:, :table.shape[1] - 1]
+    return table[:, :table.shape[1] - 1].long()
 
 
-def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> torch.Tensor:
+def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1,
+                    valid: torch.Tensor = None) -> torch.Tensor:
     """Neighbour table ``[K, N]`` of a centred odd kernel: ``T[k, i]`` = row of site ``coords[i] + offset_k``.
 
     Offsets are ordered (dx, dy, dz) lexicographically from -r to r (see ``kernel_offsets``), so
@@ -345,7 +349,9 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     searched: ``j`` is the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
     Every step is a dense tensor op over N (no boolean compaction). Returned as int64 ``[K, N + 1]``
     whose last column is all -1, so the table is contiguous and flat indices ``k * (N + 1) + i``
-    address it directly.
+    address it directly; int32 (half the memory traffic of int64; every index op takes it).
+    Pass a bool ``valid [K, N + 1]`` to also get the pair mask (``table >= 0``, centre row False)
+    filled from the search hits instead of a pass over the table.
     """
     ks = triple(kernel_size, "kernel_size")
     dil = triple(dilation, "dilation")
@@ -357,39 +363,56 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     n = coords.shape[0]
     kx, ky, kz = ks
     K = kx * ky * kz
+    index = torch.int32 if n < (1 << 31) - 1 else torch.long
     if n == 0:
-        return torch.full((K, 1), -1, dtype=torch.long, device=device)
+        return torch.full((K, 1), -1, dtype=index, device=device)
     keys = coord_keys(coords)
-    rows = torch.arange(n, device=device)
+    rows = torch.arange(n, dtype=index, device=device)
     if n == 1 or bool((keys[1:] > keys[:-1]).all()):
         # already sorted (a voxeliser's output): sorted positions are the caller's rows
         sorted_keys, order_pad, inverse = keys, None, rows
     else:
         sorted_keys, order = torch.sort(keys)
-        order_pad = torch.cat([order, order.new_full((1,), -1)])
-        inverse = torch.empty_like(order)
+        order_pad = torch.cat([order, order.new_full((1,), -1)]).to(index)
+        inverse = torch.empty_like(rows)
         inverse[order] = rows                      # sorted position of each caller row
     # sentinels past the end let a walk step onto position n without a bounds check
     padded = torch.cat([sorted_keys, sorted_keys.new_full((1,), torch.iinfo(torch.int64).max)])
     # one leading dump slot, then [K, n + 1] (column n: more dump slots for the mirror scatter)
-    storage = torch.empty(K * (n + 1) + 1, dtype=torch.long, device=device)
+    storage = torch.empty(K * (n + 1) + 1, dtype=index, device=device)
     table = storage[1:].view(K, n + 1)
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
-    none = torch.full((), -1, dtype=torch.long, device=device)
+    none = torch.full((), -1, dtype=index, device=device)
+    if valid is not None:
+        valid[:, n] = False
     for ks_, pos, hit in _upper_walk(keys, padded, inverse, ks, dil):
         if order_pad is not None:
             pos = order_pad.index_select(0, pos.view(-1)).view(pos.shape)
         torch.where(hit, pos, none, out=table[ks_, :n])
+        if valid is not None:
+            valid[ks_, :n] = hit
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
     # in a dump slot (column n of the row before, or the leading slot)
     half = K // 2
-    upper = table[half + 1:, :n]
-    target = upper + (torch.arange(half - 1, -1, -1, device=device) * (n + 1) + 1)[:, None]
+    target = torch.empty(n, dtype=torch.long, device=device)
     for r in range(half):
-        storage.scatter_(0, target[r], rows)
+        torch.add(table[half + 1 + r, :n], (half - 1 - r) * (n + 1) + 1, out=target)
+        storage.scatter_(0, target, rows)
     table[half, :n] = rows
     table[:, n] = -1
+    if valid is not None:
+        torch.ge(table[:half], 0, out=valid[:half])
+        valid[half] = False
     return table
+
+
+def _sorted_search(sorted_keys: torch.Tensor, probes: torch.Tensor) -> torch.Tensor:
+    """``torch.searchsorted(sorted_keys, probes)`` (int64). On CPU numpy's binary search, which
+    measured 1.3-1.5x faster on one thread than torch's on two (4 x 21 k probes: 1.1 vs 1.5 ms),
+    gives the identical result."""
+    if sorted_keys.device.type == "cpu":
+        return torch.from_numpy(np.searchsorted(sorted_keys.numpy(), probes.numpy()))
+    return torch.searchsorted(sorted_keys, probes)
 
 
 def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor, ks, dil):
@@ -427,7 +450,7 @@ def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor,
     shifts = torch.tensor([offset_key((c // ky - rx) * dil[0], (c % ky - ry) * dil[1], -rz * dz) for c in columns],
                           device=keys.device)
     probe = keys[None, :] + shifts[:, None]                     # [C, N]
-    pos = torch.searchsorted(padded[:-1], probe)
+    pos = _sorted_search(padded[:-1], probe).to(inverse.dtype)
     hit = torch.empty(probe.shape, dtype=torch.bool, device=keys.device)
     last = dz * (kz - 1)
     first_k = columns[0] * kz
@@ -449,7 +472,9 @@ def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: I
 def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> SubmanifoldMap:
     """Kernel map of a submanifold conv (outputs = inputs) from its neighbour table
     (:func:`_padded_table_t`); pair lists and chunk layouts are derived from the table on use."""
-    return SubmanifoldMap(_padded_table_t(coords, kernel_size, dilation))
+    ks = triple(kernel_size, "kernel_size")
+    valid = torch.empty((ks[0] * ks[1] * ks[2], coords.shape[0] + 1), dtype=torch.bool, device=coords.device)
+    return SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid), valid)
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:
