@@ -281,24 +281,27 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
     src = torch.empty(P, dtype=table.dtype, device=device)
     slot = torch.empty(P, dtype=torch.long, device=device)   # destination-sorted position of each pair
     flat_table, flat_rank = table.view(-1), rank.view(-1)
-    probes = torch.arange(K + 1, device=device)
-    bounds, segment_ends = list(zip(edges[:-1], edges[1:], starts[:-1], starts[1:])), []
+    bounds, segment_sizes = list(zip(edges[:-1], edges[1:], starts[:-1], starts[1:])), []
     for r0, r1, p0, p1 in bounds:
         k_idx, d_idx = valid[:, r0:r1].nonzero().unbind(1)         # offset-major, destinations ascending
         d_idx = d_idx.contiguous()
         flat = torch.add(d_idx, k_idx, alpha=width)               # table position, counted from column r0
         torch.index_select(flat_table[r0:], 0, flat, out=src[p0:p1])
         torch.index_select(row_start[r0:r1], 0, d_idx, out=slot[p0:p1]).add_(flat_rank[r0:].index_select(0, flat))
-        segment_ends.append(torch.searchsorted(k_idx, probes))
+        segment_sizes.append(valid[:, r0:r1].sum(1))
     # chunks are contiguous in both orders, so one scatter inverts all of them
     order = torch.empty_like(slot).scatter_(0, slot, torch.arange(P, device=device))
     layout_chunks = []
-    for (r0, r1, p0, p1), ends in zip(bounds, torch.stack(segment_ends).tolist()):
+    for (r0, r1, p0, p1), sizes in zip(bounds, torch.stack(segment_sizes).tolist()):
         local_order, offsets = order[p0:p1], row_start[r0:r1]
         if p0:
             local_order -= p0
             offsets = offsets - p0
-        segments = [(k, ends[k], ends[k + 1]) for k in range(K) if ends[k + 1] > ends[k]]
+        segments, start = [], 0
+        for k, size in enumerate(sizes):
+            if size:
+                segments.append((k, start, start + size))
+                start += size
         layout_chunks.append((r0, r1, p0, p1 - p0, segments, local_order, offsets))
 
     def make_dst():
