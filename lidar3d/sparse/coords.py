@@ -51,8 +51,10 @@ def check_coords(coords: torch.Tensor) -> None:
 def coord_keys(coords: torch.Tensor) -> torch.Tensor:
     """Pack ``coords [N, 4]`` (batch, x, y, z) into int64 keys ``[N]`` ordered like (b, x, y, z)."""
     c = coords.long()
-    return (((c[:, 0] * _FIELD + (c[:, 1] + _SHIFT)) * _FIELD + (c[:, 2] + _SHIFT)) * _FIELD
-            + (c[:, 3] + _SHIFT))
+    keys = torch.add(c[:, 1], c[:, 0], alpha=_FIELD)          # Horner: ((b F + x) F + y) F + z + shifts
+    keys = torch.add(c[:, 2], keys, alpha=_FIELD)
+    keys = torch.add(c[:, 3], keys, alpha=_FIELD)
+    return keys.add_(_SHIFT * (_FIELD * _FIELD + _FIELD + 1))
 
 
 def keys_to_coords(keys: torch.Tensor) -> torch.Tensor:

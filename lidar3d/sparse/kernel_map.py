@@ -288,15 +288,16 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
         flat = torch.add(d_idx, k_idx, alpha=width)               # table position, counted from column r0
         torch.index_select(flat_table[r0:], 0, flat, out=src[p0:p1])
         torch.index_select(row_start[r0:r1], 0, d_idx, out=slot[p0:p1]).add_(flat_rank[r0:].index_select(0, flat))
-        segment_sizes.append(valid[:, r0:r1].sum(1))
+        segment_sizes.append(valid[:, r0:r1].view(torch.uint8).sum(1, dtype=torch.int32))
     # chunks are contiguous in both orders, so one scatter inverts all of them
-    order = torch.empty_like(slot).scatter_(0, slot, torch.arange(P, device=device))
+    # int32 order and offsets: half the memory of int64 (the embedding bag takes either, both alike)
+    order = torch.empty(P, dtype=torch.int32, device=device).scatter_(
+        0, slot, torch.arange(P, dtype=torch.int32, device=device))
     layout_chunks = []
     for (r0, r1, p0, p1), sizes in zip(bounds, torch.stack(segment_sizes).tolist()):
-        local_order, offsets = order[p0:p1], row_start[r0:r1]
+        local_order, offsets = order[p0:p1], (row_start[r0:r1] - p0).to(torch.int32)
         if p0:
             local_order -= p0
-            offsets = offsets - p0
         segments, start = [], 0
         for k, size in enumerate(sizes):
             if size:
