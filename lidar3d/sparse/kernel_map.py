@@ -389,7 +389,7 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     none = torch.full((), -1, dtype=index, device=device)
     if valid is not None:
         valid[:, n] = False
-    for ks_, pos, hit in _upper_walk(keys, padded, inverse, ks, dil):
+    for ks_, pos, hit in _upper_walk(keys, padded, inverse, ks, dil, presorted=order_pad is None):
         if order_pad is not None:
             pos = order_pad.index_select(0, pos.view(-1)).view(pos.shape)
         torch.where(hit, pos, none, out=table[ks_, :n])
@@ -410,20 +410,36 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     return table
 
 
-def _sorted_search(sorted_keys: torch.Tensor, probes: torch.Tensor) -> torch.Tensor:
-    """``torch.searchsorted(sorted_keys, probes)`` (int64). On CPU numpy's binary search, which
-    measured 1.3-1.5x faster on one thread than torch's on two (4 x 21 k probes: 1.1 vs 1.5 ms),
-    gives the identical result."""
-    if sorted_keys.device.type == "cpu":
-        return torch.from_numpy(np.searchsorted(sorted_keys.numpy(), probes.numpy()))
-    return torch.searchsorted(sorted_keys, probes)
+def _sorted_search(sorted_keys: torch.Tensor, probes: torch.Tensor, rows_sorted: bool = False) -> torch.Tensor:
+    """``torch.searchsorted(sorted_keys, probes)`` (int64), identical results.
+
+    On CPU it runs in numpy: when every row of ``probes [C, M]`` ascends (``rows_sorted``), each
+    row is merged with the keys by one stable sort of the two runs (timsort merges them in linear
+    time; a probe's position is its merged index minus the probes before it), otherwise numpy's
+    binary search. 4 x 21 k sorted probes: 0.7 ms merged, 1.1 ms numpy binary search, 1.3-1.5 ms
+    torch on two threads.
+    """
+    if sorted_keys.device.type != "cpu":
+        return torch.searchsorted(sorted_keys, probes)
+    keys = sorted_keys.numpy()
+    if not rows_sorted:
+        return torch.from_numpy(np.searchsorted(keys, probes.numpy()))
+    m = probes.shape[-1]
+    rows = probes.numpy().reshape(-1, m)
+    out = np.empty(rows.shape, dtype=np.int64)
+    steps = np.arange(m)
+    for row, pos in zip(rows, out):
+        merged = np.argsort(np.concatenate([row, keys]), kind="stable")   # probe before an equal key
+        np.subtract(np.flatnonzero(merged < m), steps, out=pos)
+    return torch.from_numpy(out.reshape(probes.shape))
 
 
-def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor, ks, dil):
+def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor, ks, dil, presorted: bool = False):
     """Yield ``(rows, pos, hit)`` for the offsets ``k > K // 2``: ``rows`` is a slice of offsets,
     ``pos [len(rows), N]`` the sorted positions where the neighbours of each site would be and
     ``hit [len(rows), N]`` bool whether they exist (both reused buffers: consume them before the
-    next step). ``padded`` = sorted keys + a max sentinel; ``inverse`` = sorted position of each row.
+    next step). ``padded`` = sorted keys + a max sentinel; ``inverse`` = sorted position of each row;
+    ``presorted``: ``keys`` themselves ascend (so every probe row does, and the search can merge).
 
     The (dx, dy) kernel columns after the centre column are walked together as one ``[C, N]``
     batch: one ``searchsorted`` finds where each column's z-run starts, and the z offsets are read
@@ -454,7 +470,7 @@ def _upper_walk(keys: torch.Tensor, padded: torch.Tensor, inverse: torch.Tensor,
     shifts = torch.tensor([offset_key((c // ky - rx) * dil[0], (c % ky - ry) * dil[1], -rz * dz) for c in columns],
                           device=keys.device)
     probe = keys[None, :] + shifts[:, None]                     # [C, N]
-    pos = _sorted_search(padded[:-1], probe).to(inverse.dtype)
+    pos = _sorted_search(padded[:-1], probe, rows_sorted=presorted).to(inverse.dtype)
     hit = torch.empty(probe.shape, dtype=torch.bool, device=keys.device)
     last = dz * (kz - 1)
     first_k = columns[0] * kz
