@@ -27,13 +27,25 @@ def _at(dense, coords):
     return dense[c[:, 0], :, c[:, 1], c[:, 2], c[:, 3]]
 
 
+@pytest.mark.parametrize("tiling", ["untiled", "tiled", "small_tiles"])
 @pytest.mark.parametrize("ks,dil", [(1, 1), (3, 1), (5, 1), (3, 2), ((3, 1, 5), (2, 1, 1))])
-def test_subm_matches_dense_conv3d(ks, dil):
+def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
+    """Forward and gradients against F.conv3d. A map's first conv is untiled (one mm per offset);
+    later convs through it run its tiled layout (one bmm per chunk; 256-row tiles, or 4-row ones
+    so that segments span several tiles)."""
+    import lidar3d.sparse.conv_function as conv_function
+    if tiling == "small_tiles":
+        monkeypatch.setattr(conv_function, "TILE_ROWS", 4)
     torch.manual_seed(0)
     x = _sparse_input()
     conv = SubMConv3d(3, 4, ks, dilation=dil, bias=True)
+    if tiling != "untiled":
+        with torch.no_grad():
+            conv(x)                      # the map's first conv; the next one runs tiled
     feats = x.features.clone().requires_grad_()
     out = conv(x.replace_feature(feats))
+    groups = x.submanifold_map(conv.kernel_size, conv.dilation)._groups
+    assert any(key[0] == "tiled" for key in groups) == (tiling != "untiled")
     assert torch.equal(out.coords, x.coords) and out.features.shape == (len(x.coords), 4)
     dense_in = x.dense().requires_grad_()
     pad = tuple(k // 2 * d for k, d in zip(conv.kernel_size, conv.dilation))
@@ -138,3 +150,29 @@ def test_many_destination_chunks_give_the_same_result(monkeypatch):
     monkeypatch.setattr(conv_function, "BUFFER_ELEMENTS", 4)
     for a, b in zip(run(), reference):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)
+
+
+def test_tiled_layouts_give_the_untiled_results(monkeypatch):
+    """With frozen weights the backward needs only input gradients, so a second forward and
+    backward through the same maps run tiled layouts everywhere (submanifold, strided, inverse,
+    both directions); outputs and input gradients equal the first, untiled pass."""
+    import lidar3d.sparse.conv_function as conv_function
+    monkeypatch.setattr(conv_function, "TILE_ROWS", 4)
+    torch.manual_seed(3)
+    x = _sparse_input(batch=2, c_in=3, density=0.5, seed=3, shape=(9, 8, 7))
+    layers = [SubMConv3d(3, 4, 3), SparseConv3d(4, 4, 3, stride=2, padding=1, indice_key="s"),
+              SparseInverseConv3d(4, 2, 3, indice_key="s")]
+    for layer in layers:
+        layer.weight.requires_grad_(False)
+
+    def run():
+        feats = x.features.clone().requires_grad_()
+        z = layers[2](layers[1](layers[0](x.replace_feature(feats))))
+        (z.features ** 2).sum().backward()
+        return z.features.detach(), feats.grad
+
+    untiled, tiled = run(), run()
+    maps = list(x.cache.entries.values())
+    assert any(key[0] == "tiled" for m in maps if hasattr(m, "_groups") for key in m._groups)
+    for a, b in zip(tiled, untiled):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)

@@ -103,10 +103,12 @@ def test_bad_coords_raise():
 @pytest.mark.parametrize("kind", ["subm_sorted", "subm_unsorted", "strided"])
 @pytest.mark.parametrize("transposed", [False, True])
 @pytest.mark.parametrize("budget", [64, 10 ** 6])
-def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, transposed, budget):
+@pytest.mark.parametrize("tile", [None, 8])
+def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, transposed, budget, tile):
     """The conv's chunk layout holds every pair once, chunk-major by offset, and its embedding-bag
     order lists each chunk's buffer rows by destination (a submanifold map's transposed layout is
-    its forward one with mirrored offsets, so there offsets descend within a destination)."""
+    its forward one with mirrored offsets, so there offsets descend within a destination). Its
+    tiled copy starts every offset's segment on a tile boundary and names each tile's offset."""
     c = surface_voxels(1500, batch_size=2, seed=5)
     if kind == "subm_sorted":
         km = build_submanifold_map(c[torch.argsort(coord_keys(c))])
@@ -119,22 +121,42 @@ def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, tra
     src, dst = (km.out_idx, km.in_idx) if transposed else (km.in_idx, km.out_idx)
     expected = sorted(zip(dst.tolist(), ks.tolist(), src.tolist()))
     layout = km.dst_chunks(transposed, budget)
+    if tile is not None:
+        layout = layout.tiled(tile)
     mirrored = transposed and kind != "strided"
-    assert (len(layout.chunks) > 1) == (budget == 64)
+    assert layout.tile == tile and (len(layout.chunks) > 1) == (budget == 64)
     rows, seen = 0, []
-    for r0, r1, p0, n_pairs, segments, order, offsets in layout.chunks:
+    for r0, r1, p0, n_rows, segments, order, offsets, tile_k in layout.chunks:
         assert r0 == rows and r1 > r0
         rows = r1
-        lay_src = layout.src[p0:p0 + n_pairs].tolist()
-        lay_dst = layout.dst[p0:p0 + n_pairs].tolist()
-        lay_k = [None] * n_pairs
+        lay_src = layout.src[p0:p0 + n_rows].tolist()
+        lay_dst = layout.dst[p0:p0 + n_rows].tolist()
+        lay_k, covered = [None] * n_rows, []
         for k, s, e in segments:
             assert all(r0 <= d < r1 for d in lay_dst[s:e]) and lay_dst[s:e] == sorted(lay_dst[s:e])
             lay_k[s:e] = [k] * (e - s)
-        assert sorted(order.tolist()) == list(range(n_pairs))
+            covered += range(s, e)
+            if tile is not None:
+                assert s % tile == 0 and tile_k[s // tile:-(-e // tile)].eq(k).all()
+        if tile is None:
+            assert tile_k is None and covered == list(range(n_rows))
+        else:
+            assert n_rows % tile == 0 and len(tile_k) == n_rows // tile
+            assert all(lay_src[q] == 0 for q in set(range(n_rows)) - set(covered))   # padding reads row 0
+        assert sorted(order.tolist()) == covered
         by_dst = [(lay_dst[q], lay_k[q], lay_src[q]) for q in order.tolist()]
         assert by_dst == sorted(by_dst, key=lambda t: (t[0], -t[1] if mirrored else t[1]))
-        counts = torch.bincount(torch.tensor(lay_dst, dtype=torch.long) - r0, minlength=r1 - r0)
-        assert torch.equal(offsets, torch.cumsum(counts, 0) - counts)
+        counts = torch.bincount(torch.tensor([lay_dst[q] for q in covered], dtype=torch.long) - r0,
+                                minlength=r1 - r0)
+        assert torch.equal(offsets.long(), torch.cumsum(counts, 0) - counts)
         seen += by_dst
     assert rows == n_dst and sorted(seen) == expected
+
+
+def test_conv_layout_is_untiled_first_then_tiled():
+    """A map's first conv runs through the untiled layout; later ones through its tiled copy."""
+    km = build_submanifold_map(surface_voxels(500, seed=2))
+    first = km.conv_layout(False, 1000, tile=16)
+    assert first.tile is None and km.conv_layout(False, 1000, tile=None) is first
+    second = km.conv_layout(False, 1000, tile=16)
+    assert second.tile == 16 and km.conv_layout(False, 1000, tile=16) is second

@@ -28,6 +28,13 @@ from .kernel_map import KernelMap
 #: 2**20..2**22 measured best for 20k-300k voxels, 32-64 channels).
 BUFFER_ELEMENTS = 1 << 21
 
+#: Rows per tile of a tiled chunk layout, and the widest conv (max of C_in, C_out) that uses one.
+#: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (21 k-117 k voxels x 32-64 channels: 5-9 %
+#: faster); wider convs have GEMMs large enough already, and their per-tile weight copies grow
+#: as C^2. The backward with weight gradients stays per offset (padding rows would leak into them).
+TILE_ROWS = 256
+TILE_MAX_CHANNELS = 64
+
 _workspace = {}
 
 
@@ -70,30 +77,32 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     else:
         out = features.new_zeros((n_dst, c_out))
     budget = max(256, BUFFER_ELEMENTS // max(1, c_in, c_out))
-    layout = kmap.dst_chunks(transposed, budget)
+    tile = TILE_ROWS if grad_w is None and max(c_in, c_out) <= TILE_MAX_CHANNELS else None
+    layout = kmap.conv_layout(transposed, budget, tile)
     src = layout.src
     dst = layout.dst if grad_w is not None else None
     weights = weight.unbind(0)
-    for r0, r1, p0, n_pairs, segments, order, offsets in layout.chunks:
-        if n_pairs == 0:
+    for r0, r1, p0, rows, segments, order, offsets, tile_k in layout.chunks:
+        if rows == 0:
             if identity is not None:
                 torch.mm(features[r0:r1], identity, out=out[r0:r1])
             continue
-        products = _buffer(features, "products", n_pairs, c_out)
-        lengths = [e - s for _, s, e in segments]
+        products = _buffer(features, "products", rows, c_out)
         if grad_w is None:
             # one gather for the whole chunk (its source rows are one slice of the layout)
-            gathered = torch.index_select(features, 0, src[p0:p0 + n_pairs],
-                                          out=_buffer(features, "gathered", n_pairs, c_in))
-            for (k, _, _), rows, prod in zip(segments, gathered.split(lengths), products.split(lengths)):
-                torch.mm(rows, weights[k], out=prod)
+            gathered = torch.index_select(features, 0, src[p0:p0 + rows], out=_buffer(features, "gathered", rows, c_in))
+            if tile_k is not None:
+                torch.bmm(gathered.view(-1, layout.tile, c_in), weight.index_select(0, tile_k),
+                          out=products.view(-1, layout.tile, c_out))
+            else:
+                for k, s, e in segments:
+                    torch.mm(gathered[s:e], weights[k], out=products[s:e])
         else:
             # per offset, so the gathered rows are still in cache for the weight-gradient GEMM
-            for (k, _, _), src_k, dst_k, prod in zip(segments, src[p0:p0 + n_pairs].split(lengths),
-                                                     dst[p0:p0 + n_pairs].split(lengths), products.split(lengths)):
-                gathered = features.index_select(0, src_k)
-                torch.mm(gathered, weights[k], out=prod)
-                grad_w[k].addmm_(grad_weight_from.index_select(0, dst_k).t(), gathered)
+            for k, s, e in segments:
+                gathered = features.index_select(0, src[p0 + s:p0 + e])
+                torch.mm(gathered, weights[k], out=products[s:e])
+                grad_w[k].addmm_(grad_weight_from.index_select(0, dst[p0 + s:p0 + e]).t(), gathered)
         summed = F.embedding_bag(order, products, offsets, mode="sum")
         if identity is not None:
             torch.addmm(summed, features[r0:r1], identity, out=out[r0:r1])

@@ -86,7 +86,7 @@ class KernelMap:
         n_dst = self.n_in if transposed else self.n_out
         P = dst.numel()
         if P == 0:
-            layout = ChunkLayout(src, [(0, n_dst, 0, 0, [], None, None)] if n_dst else [], lambda: dst)
+            layout = ChunkLayout(src, [(0, n_dst, 0, 0, [], None, None, None)] if n_dst else [], lambda: dst)
             self._groups[key] = layout
             return layout
         flat = _offset_ids(ptr, device) * n_dst + dst              # ascending: pairs are offset-major
@@ -136,10 +136,25 @@ class KernelMap:
             if p0:
                 local_order -= p0
                 local_offsets = local_offsets - p0
-            chunk += [local_order, local_offsets]
+            chunk += [local_order, local_offsets, None]
         layout = ChunkLayout(reorder(src), [tuple(ch) for ch in chunks], lambda: reorder(dst))
         self._groups[key] = layout
         return layout
+
+    def conv_layout(self, transposed: bool, budget_pairs: int, tile: int = None) -> "ChunkLayout":
+        """The layout one conv call runs through: the first call through a map (its only call, in
+        a fresh forward) gets the untiled :meth:`dst_chunks` layout, the cheapest to build; later
+        calls get its ``tile``-row tiled copy (:meth:`ChunkLayout.tiled`, derived once), whose
+        products are one batched GEMM per chunk."""
+        key = ("chunks", transposed, budget_pairs)
+        reused = key in self._groups
+        layout = self.dst_chunks(transposed, budget_pairs)
+        if tile is None or not reused:
+            return layout
+        key = ("tiled", transposed, budget_pairs, tile)
+        if key not in self._groups:
+            self._groups[key] = layout.tiled(tile)
+        return self._groups[key]
 
     def num_pairs(self) -> int:
         return int(self.in_idx.numel()) + (self.n_in if self.identity_offset is not None else 0)
@@ -214,7 +229,7 @@ class SubmanifoldMap(KernelMap):
         if key not in self._groups:
             if transposed:
                 K = self.kernel_volume
-                self._groups[key] = self.dst_chunks(False, budget_pairs).relabelled(lambda k: K - 1 - k)
+                self._groups[key] = self.dst_chunks(False, budget_pairs).mirrored(K)
             else:
                 self._groups[key] = _table_layout(self.padded_table, self.valid, budget_pairs)
         return self._groups[key]
@@ -224,19 +239,22 @@ class ChunkLayout:
     """The pairs of one kernel map and direction, ordered for the chunked conv.
 
     Attributes:
-        src: int64 ``[P]`` source row of every pair, chunk-major (chunk, offset, destination).
-        dst: int64 ``[P]`` destination row of every pair in the same order (built on first use).
+        src: int ``[Q]`` source row of every layout row, chunk-major (chunk, offset, destination).
+        dst: int64 ``[Q]`` destination row of every layout row (built on first use).
+        tile: ``None``, or the rows per tile of a tiled layout (:meth:`tiled`).
         chunks: the chunks in destination order, covering every destination row; each is
-            ``(r0, r1, p0, n_pairs, segments, order, offsets)``: pairs ``[p0, p0 + n_pairs)`` of
-            the layout go to destination rows ``r0..r1``; ``segments`` lists ``(k, s, e)``, the
-            chunk's pairs ``[s, e)`` (relative to ``p0``) of offset ``k``; and
+            ``(r0, r1, p0, rows, segments, order, offsets, tile_k)``: layout rows
+            ``[p0, p0 + rows)`` feed destination rows ``r0..r1``; ``segments`` lists ``(k, s, e)``,
+            the chunk's pairs ``[s, e)`` (relative to ``p0``) of offset ``k``;
             ``F.embedding_bag(order, products, offsets, mode='sum')`` sums the chunk's products
-            into its destination rows (a chunk with ``n_pairs == 0`` has no products to sum).
+            into its destination rows (a chunk with ``rows == 0`` has no products to sum); and
+            ``tile_k`` (tiled layouts only) is the int64 offset of each tile.
     """
 
-    def __init__(self, src, chunks, make_dst):
+    def __init__(self, src, chunks, make_dst, tile=None):
         self.src = src
         self.chunks = chunks
+        self.tile = tile
         self._dst = None
         self._make_dst = make_dst
 
@@ -246,11 +264,51 @@ class ChunkLayout:
             self._dst = self._make_dst()
         return self._dst
 
-    def relabelled(self, offset_of) -> "ChunkLayout":
-        """The same layout with segment offset ``k`` read as ``offset_of(k)`` (tensors shared)."""
-        chunks = [(r0, r1, p0, n, [(offset_of(k), s, e) for k, s, e in segments], order, offsets)
-                  for r0, r1, p0, n, segments, order, offsets in self.chunks]
-        return ChunkLayout(self.src, chunks, lambda: self.dst)
+    def mirrored(self, kernel_volume: int) -> "ChunkLayout":
+        """The same layout with offset ``k`` read as ``kernel_volume - 1 - k`` (tensors shared)."""
+        last = kernel_volume - 1
+        chunks = [(r0, r1, p0, n, [(last - k, s, e) for k, s, e in segments], order, offsets,
+                   None if tile_k is None else last - tile_k)
+                  for r0, r1, p0, n, segments, order, offsets, tile_k in self.chunks]
+        return ChunkLayout(self.src, chunks, lambda: self.dst, self.tile)
+
+    def tiled(self, tile: int) -> "ChunkLayout":
+        """This layout with every offset's segment moved to start on a multiple of ``tile`` rows of
+        its chunk. The rows in between are padding (source row 0, never summed), so a chunk's
+        products are one ``bmm`` over ``[rows / tile, tile, C]`` with each tile's weight."""
+        device = self.src.device
+        chunks, pieces, moves, q0 = [], [], [], 0
+        for r0, r1, p0, n, segments, order, offsets, _ in self.chunks:
+            if n == 0:
+                chunks.append((r0, r1, q0, 0, [], order, offsets, None))
+                moves.append(None)
+                continue
+            moved, shift, sizes, tiles, start = [], [], [], [], 0
+            for k, s, e in segments:
+                moved.append((k, start, start + e - s))
+                shift.append(start - s)
+                sizes.append(e - s)
+                tiles.append(-(-(e - s) // tile))
+                start += tiles[-1] * tile
+            row = torch.repeat_interleave(torch.tensor(shift, device=device), torch.tensor(sizes, device=device),
+                                          output_size=n)
+            row += torch.arange(n, device=device)                  # new row of each pair
+            pieces.append(self.src.new_zeros(start).scatter_(0, row, self.src[p0:p0 + n]))
+            tile_k = torch.repeat_interleave(torch.tensor([k for k, _, _ in segments], device=device),
+                                             torch.tensor(tiles, device=device), output_size=start // tile)
+            chunks.append((r0, r1, q0, start, moved, row.index_select(0, order).to(order.dtype), offsets, tile_k))
+            moves.append((p0, n, row))
+            q0 += start
+
+        def make_dst():
+            dst = torch.zeros(q0, dtype=torch.long, device=device)
+            for (_, _, c0, *_), move in zip(chunks, moves):
+                if move is not None:
+                    p0, n, row = move
+                    dst[c0:].scatter_(0, row, self.dst[p0:p0 + n])
+            return dst
+        src = torch.cat(pieces) if pieces else self.src[:0]
+        return ChunkLayout(src, chunks, make_dst, tile)
 
 
 def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -> ChunkLayout:
@@ -270,7 +328,7 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
     P = int(row_start[-1])
     row_start -= per_row                                           # pairs with a smaller destination
     if P == 0:
-        return ChunkLayout(empty, [(0, n, 0, 0, [], None, None)], lambda: empty)
+        return ChunkLayout(empty, [(0, n, 0, 0, [], None, None, None)], lambda: empty)
     n_chunks = -(-P // budget_pairs)
     if n_chunks == 1:
         edges = [0, n]
@@ -303,7 +361,7 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
             if size:
                 segments.append((k, start, start + size))
                 start += size
-        layout_chunks.append((r0, r1, p0, p1 - p0, segments, local_order, offsets))
+        layout_chunks.append((r0, r1, p0, p1 - p0, segments, local_order, offsets, None))
 
     def make_dst():
         dst = torch.empty(P, dtype=torch.long, device=device)
