@@ -444,13 +444,13 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     storage = torch.empty(K * (n + 1) + 1, dtype=index, device=device)
     table = storage[1:].view(K, n + 1)
     table[:K // 2 + 1].fill_(-1)  # rows filled by the mirror scatter; the others are written whole
-    none = torch.full((), -1, dtype=index, device=device)
     if valid is not None:
         valid[:, n] = False
     for ks_, pos, hit in _upper_walk(keys, padded, inverse, ks, dil, presorted=order_pad is None):
         if order_pad is not None:
             pos = order_pad.index_select(0, pos.view(-1)).view(pos.shape)
-        torch.where(hit, pos, none, out=table[ks_, :n])
+        # pos where hit, else -1, as (pos + 1) * hit - 1: ~5x faster on CPU than torch.where
+        torch.add(pos, 1, out=table[ks_, :n]).mul_(hit).sub_(1)
         if valid is not None:
             valid[ks_, :n] = hit
     # mirror: if j = T[k, i] for k > K // 2 then i = T[K - 1 - k, j]; inactive entries (-1) land
