@@ -39,9 +39,9 @@ def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
     torch.manual_seed(0)
     x = _sparse_input()
     conv = SubMConv3d(3, 4, ks, dilation=dil, bias=True)
-    if tiling != "untiled":
-        with torch.no_grad():
-            conv(x)                      # the map's first conv; the next one runs tiled
+    if tiling != "untiled":              # the map's first convs, both directions; the next ones run tiled
+        conv(x.replace_feature(x.features.clone().requires_grad_())).features.sum().backward()
+        conv.zero_grad()
     feats = x.features.clone().requires_grad_()
     out = conv(x.replace_feature(feats))
     groups = x.submanifold_map(conv.kernel_size, conv.dilation)._groups
@@ -55,6 +55,7 @@ def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
     (out.features * r).sum().backward()
     w_grad, b_grad = conv.weight.grad.clone(), conv.bias.grad.clone()
     conv.weight.grad = conv.bias.grad = None
+    assert any(key[:2] == ("tiled", True) for key in groups) == (tiling != "untiled")
     (_at(ref, x.coords) * r).sum().backward()
     torch.testing.assert_close(feats.grad, _at(dense_in.grad, x.coords), rtol=1e-4, atol=1e-5)
     torch.testing.assert_close(w_grad, conv.weight.grad, rtol=1e-4, atol=1e-4)

@@ -10,7 +10,9 @@ kept sorted by destination within each offset) are gathered and multiplied into 
 cache-resident buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
 sorted order adds the buffer rows into the chunk's output rows. No scatter (``index_add_`` was
 about 4x slower on CPU for the reduction) and no full-size partial outputs; it runs unchanged on CUDA.
-The submanifold centre offset (identity pairs) is one dense matmul.
+The submanifold centre offset (identity pairs) is one dense matmul. After a map's first conv,
+convs of at most ``TILE_MAX_CHANNELS`` channels run its tiled layout, where a chunk's per-offset
+GEMMs are one ``bmm`` over equal row tiles (see ``ChunkLayout.tiled``).
 
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
 and in/out swapped; the weight gradient is ``features[in_rows].T @ grad[out_rows]`` per offset.
@@ -31,7 +33,7 @@ BUFFER_ELEMENTS = 1 << 21
 #: Rows per tile of a tiled chunk layout, and the widest conv (max of C_in, C_out) that uses one.
 #: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (21 k-117 k voxels x 32-64 channels: 5-9 %
 #: faster); wider convs have GEMMs large enough already, and their per-tile weight copies grow
-#: as C^2. The backward with weight gradients stays per offset (padding rows would leak into them).
+#: as C^2. The weight gradient is taken from the real rows of each segment only (no padding).
 TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
@@ -77,7 +79,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     else:
         out = features.new_zeros((n_dst, c_out))
     budget = max(256, BUFFER_ELEMENTS // max(1, c_in, c_out))
-    tile = TILE_ROWS if grad_w is None and max(c_in, c_out) <= TILE_MAX_CHANNELS else None
+    tile = TILE_ROWS if max(c_in, c_out) <= TILE_MAX_CHANNELS else None
     layout = kmap.conv_layout(transposed, budget, tile)
     src = layout.src
     dst = layout.dst if grad_w is not None else None
@@ -88,7 +90,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
                 torch.mm(features[r0:r1], identity, out=out[r0:r1])
             continue
         products = _buffer(features, "products", rows, c_out)
-        if grad_w is None:
+        if grad_w is None or tile_k is not None:
             # one gather for the whole chunk (its source rows are one slice of the layout)
             gathered = torch.index_select(features, 0, src[p0:p0 + rows], out=_buffer(features, "gathered", rows, c_in))
             if tile_k is not None:
@@ -97,6 +99,9 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
             else:
                 for k, s, e in segments:
                     torch.mm(gathered[s:e], weights[k], out=products[s:e])
+            if grad_w is not None:   # the weight gradient from the real rows only (no padding)
+                for k, s, e in segments:
+                    grad_w[k].addmm_(grad_weight_from.index_select(0, dst[p0 + s:p0 + e]).t(), gathered[s:e])
         else:
             # per offset, so the gathered rows are still in cache for the weight-gradient GEMM
             for k, s, e in segments:
