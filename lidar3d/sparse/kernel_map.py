@@ -2,11 +2,11 @@
 
 Two builders, both vectorised over voxels (the only Python loops run over kernel offsets):
 
-* :func:`build_submanifold_map` — output sites = input sites, held as the neighbour table
-  ``[K, N]``. Keys are sorted once (not at all when already sorted); for each (dx, dy) column of
-  the kernel one ``searchsorted`` finds where the z-run of neighbours starts and the whole run of
-  ``kz`` offsets is read off the next sorted entries. Only half the columns are searched: ``j`` is
-  the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
+* :func:`build_submanifold_map` — output sites = input sites, held as the int32 neighbour table
+  ``[K, N + 1]`` (:class:`SubmanifoldMap`). Keys are sorted once (not at all when already sorted);
+  for each (dx, dy) column of the kernel one search finds where the z-run of neighbours starts and
+  the whole run of ``kz`` offsets is read off the next sorted entries. Only half the columns are
+  searched: ``j`` is the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
 * :func:`build_strided_map` — output sites ``o`` with ``o * stride - padding + k * dilation`` an
   input site; the pairs come straight from enumerating each input's candidate outputs, no search.
 """
@@ -347,8 +347,8 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
         torch.index_select(flat_table[r0:], 0, flat, out=src[p0:p1])
         torch.index_select(row_start[r0:r1], 0, d_idx, out=slot[p0:p1]).add_(flat_rank[r0:].index_select(0, flat))
         segment_sizes.append(valid[:, r0:r1].view(torch.uint8).sum(1, dtype=torch.int32))
-    # chunks are contiguous in both orders, so one scatter inverts all of them
-    # int32 order and offsets: half the memory of int64 (the embedding bag takes either, both alike)
+    # chunks are contiguous in both orders, so one scatter inverts all of them; order and offsets
+    # are int32, half the memory of int64 (the embedding bag takes either, both alike)
     order = torch.empty(P, dtype=torch.int32, device=device).scatter_(
         0, slot, torch.arange(P, dtype=torch.int32, device=device))
     layout_chunks = []
