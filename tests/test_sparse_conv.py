@@ -34,6 +34,7 @@ def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
     later convs through it run its tiled layout (one bmm per chunk; 256-row tiles, or 4-row ones
     so that segments span several tiles)."""
     import lidar3d.sparse.conv_function as conv_function
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)   # one CPU thread never tiles
     if tiling == "small_tiles":
         monkeypatch.setattr(conv_function, "TILE_ROWS", 4)
     torch.manual_seed(0)
@@ -154,11 +155,12 @@ def test_many_destination_chunks_give_the_same_result(monkeypatch):
 
 
 def test_tiled_layouts_give_the_untiled_results(monkeypatch):
-    """With frozen weights the backward needs only input gradients, so a second forward and
+    """On more than one CPU thread (or on CUDA) convs after a map's first one run tiled. With frozen weights the backward needs only input gradients, so a second forward and
     backward through the same maps run tiled layouts everywhere (submanifold, strided, inverse,
     both directions); outputs and input gradients equal the first, untiled pass."""
     import lidar3d.sparse.conv_function as conv_function
     monkeypatch.setattr(conv_function, "TILE_ROWS", 4)
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)   # one CPU thread never tiles
     torch.manual_seed(3)
     x = _sparse_input(batch=2, c_in=3, density=0.5, seed=3, shape=(9, 8, 7))
     layers = [SubMConv3d(3, 4, 3), SparseConv3d(4, 4, 3, stride=2, padding=1, indice_key="s"),
@@ -177,3 +179,14 @@ def test_tiled_layouts_give_the_untiled_results(monkeypatch):
     assert any(key[0] == "tiled" for m in maps if hasattr(m, "_groups") for key in m._groups)
     for a, b in zip(tiled, untiled):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+
+
+def test_one_cpu_thread_never_tiles(monkeypatch):
+    """On one CPU thread the per-offset GEMMs measured as fast or faster, so no tiled layout is made."""
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 1)
+    x = _sparse_input()
+    conv = SubMConv3d(3, 4, 3)
+    with torch.no_grad():
+        first, second = conv(x).features, conv(x).features
+    torch.testing.assert_close(first, second)
+    assert not any(key[0] == "tiled" for key in x.submanifold_map(3, 1)._groups)

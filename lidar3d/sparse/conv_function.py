@@ -31,9 +31,11 @@ from .kernel_map import KernelMap
 BUFFER_ELEMENTS = 1 << 21
 
 #: Rows per tile of a tiled chunk layout, and the widest conv (max of C_in, C_out) that uses one.
-#: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (21 k-117 k voxels x 32-64 channels: 5-9 %
-#: faster); wider convs have GEMMs large enough already, and their per-tile weight copies grow
-#: as C^2. The weight gradient is taken from the real rows of each segment only (no padding).
+#: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (2 threads, 21 k-117 k voxels x 32-64
+#: channels: 5-9 % faster); wider convs have GEMMs large enough already, and their per-tile weight
+#: copies grow as C^2. On one CPU thread the small GEMMs measured as fast or faster (21 k x 64:
+#: 22.2 vs 24.5 ms), so there nothing is tiled. The weight gradient is taken from the real rows of
+#: each segment only (no padding).
 TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
@@ -79,7 +81,9 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     else:
         out = features.new_zeros((n_dst, c_out))
     budget = max(256, BUFFER_ELEMENTS // max(1, c_in, c_out))
-    tile = TILE_ROWS if max(c_in, c_out) <= TILE_MAX_CHANNELS else None
+    tile = None
+    if max(c_in, c_out) <= TILE_MAX_CHANNELS and (features.device.type != "cpu" or torch.get_num_threads() > 1):
+        tile = TILE_ROWS
     layout = kmap.conv_layout(transposed, budget, tile)
     src = layout.src
     dst = layout.dst if grad_w is not None else None
