@@ -171,9 +171,9 @@ class KernelMap:
 class SubmanifoldMap(KernelMap):
     """Kernel map of a submanifold conv (outputs = inputs), held as its neighbour table.
 
-    ``padded_table`` int64 ``[K, N + 1]``: entry ``[k, i]`` is the row of site ``i``'s neighbour at
-    offset ``k`` (-1 where inactive); the last column is all -1, so flat indices ``k * (N + 1) + i``
-    address it directly. The conv reads the table through :meth:`dst_chunks`; the pair lists
+    ``padded_table`` int32 ``[K, N + 1]`` (int64 past 2^31 sites): entry ``[k, i]`` is the row of
+    site ``i``'s neighbour at offset ``k`` (-1 where inactive); the last column is all -1, so flat
+    indices ``k * (N + 1) + i`` address it directly. The conv reads the table through :meth:`dst_chunks`; the pair lists
     (``in_idx``, ``out_idx``, ``ptr``, offset-major with output rows ascending) are derived on first
     use. Offset ``k`` run backwards has the pairs of the mirror ``K - 1 - k`` run forwards, so one
     chunk layout serves both directions.
@@ -290,25 +290,30 @@ class ChunkLayout:
                 sizes.append(e - s)
                 tiles.append(-(-(e - s) // tile))
                 start += tiles[-1] * tile
-            row = torch.repeat_interleave(torch.tensor(shift, device=device), torch.tensor(sizes, device=device),
-                                          output_size=n)
-            row += torch.arange(n, device=device)                  # new row of each pair
+            row = _moved_rows(shift, sizes, n, device)
             pieces.append(self.src.new_zeros(start).scatter_(0, row, self.src[p0:p0 + n]))
             tile_k = torch.repeat_interleave(torch.tensor([k for k, _, _ in segments], device=device),
                                              torch.tensor(tiles, device=device), output_size=start // tile)
             chunks.append((r0, r1, q0, start, moved, row.index_select(0, order).to(order.dtype), offsets, tile_k))
-            moves.append((p0, n, row))
+            moves.append((p0, n, shift, sizes))
             q0 += start
 
         def make_dst():
             dst = torch.zeros(q0, dtype=torch.long, device=device)
             for (_, _, c0, *_), move in zip(chunks, moves):
                 if move is not None:
-                    p0, n, row = move
-                    dst[c0:].scatter_(0, row, self.dst[p0:p0 + n])
+                    p0, n, shift, sizes = move
+                    dst[c0:].scatter_(0, _moved_rows(shift, sizes, n, device), self.dst[p0:p0 + n])
             return dst
         src = torch.cat(pieces) if pieces else self.src[:0]
         return ChunkLayout(src, chunks, make_dst, tile)
+
+
+def _moved_rows(shift, sizes, n: int, device) -> torch.Tensor:
+    """int64 ``[n]``: row ``i + shift[segment of i]`` of each of a chunk's ``n`` pairs."""
+    row = torch.repeat_interleave(torch.tensor(shift, device=device), torch.tensor(sizes, device=device),
+                                  output_size=n)
+    return row.add_(torch.arange(n, device=device))
 
 
 def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -> ChunkLayout:
