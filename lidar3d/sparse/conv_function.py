@@ -35,8 +35,8 @@ BUFFER_ELEMENTS = 1 << 21
 #: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (2 threads, 21 k-117 k voxels x 32-64
 #: channels: 5-9 % faster); wider convs have GEMMs large enough already, and their per-tile weight
 #: copies grow as C^2. On one CPU thread the small GEMMs measured as fast or faster (21 k x 64:
-#: 22.2 vs 24.5 ms), so there nothing is tiled. The weight gradient is taken from the real rows of
-#: each segment only (no padding).
+#: 22.2 vs 24.5 ms), so there nothing is tiled. The weight gradient of a tiled chunk is one ``bmm``
+#: over the tiles (padding rows zeroed) and one ``index_add_`` per offset.
 TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
@@ -89,7 +89,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     src = layout.src
     dst = layout.dst if grad_w is not None else None
     weights = weight.unbind(0)
-    for r0, r1, p0, rows, segments, order, offsets, tile_k in layout.chunks:
+    for c, (r0, r1, p0, rows, segments, order, offsets, tile_k) in enumerate(layout.chunks):
         if rows == 0:
             if identity is not None:
                 torch.mm(features[r0:r1], identity, out=out[r0:r1])
@@ -104,9 +104,13 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
             else:
                 for k, s, e in segments:
                     torch.mm(gathered[s:e], weights[k], out=products[s:e])
-            if grad_w is not None:   # the weight gradient from the real rows only (no padding)
-                for k, s, e in segments:
-                    grad_w[k].addmm_(grad_weight_from.index_select(0, dst[p0 + s:p0 + e]).t(), gathered[s:e])
+            if grad_w is not None:
+                # weight gradient per tile, padding rows zeroed first so that they add nothing
+                gathered.index_fill_(0, layout.pads[c], 0)
+                rows_from = torch.index_select(grad_weight_from, 0, dst[p0:p0 + rows],
+                                               out=_buffer(grad_weight_from, "weight_rows", rows, c_out))
+                grad_w.index_add_(0, tile_k, torch.bmm(rows_from.view(-1, layout.tile, c_out).transpose(1, 2),
+                                                       gathered.view(-1, layout.tile, c_in)))
         else:
             # per offset, so the gathered rows are still in cache for the weight-gradient GEMM
             for k, s, e in segments:

@@ -242,6 +242,7 @@ class ChunkLayout:
         src: int ``[Q]`` source row of every layout row, chunk-major (chunk, offset, destination).
         dst: int64 ``[Q]`` destination row of every layout row (built on first use).
         tile: ``None``, or the rows per tile of a tiled layout (:meth:`tiled`).
+        pads: tiled layouts only: per chunk, the int64 rows (relative to ``p0``) that are padding.
         chunks: the chunks in destination order, covering every destination row; each is
             ``(r0, r1, p0, rows, segments, order, offsets, tile_k)``: layout rows
             ``[p0, p0 + rows)`` feed destination rows ``r0..r1``; ``segments`` lists ``(k, s, e)``,
@@ -251,10 +252,11 @@ class ChunkLayout:
             ``tile_k`` (tiled layouts only) is the int64 offset of each tile.
     """
 
-    def __init__(self, src, chunks, make_dst, tile=None):
+    def __init__(self, src, chunks, make_dst, tile=None, pads=None):
         self.src = src
         self.chunks = chunks
         self.tile = tile
+        self.pads = pads
         self._dst = None
         self._make_dst = make_dst
 
@@ -270,26 +272,29 @@ class ChunkLayout:
         chunks = [(r0, r1, p0, n, [(last - k, s, e) for k, s, e in segments], order, offsets,
                    None if tile_k is None else last - tile_k)
                   for r0, r1, p0, n, segments, order, offsets, tile_k in self.chunks]
-        return ChunkLayout(self.src, chunks, lambda: self.dst, self.tile)
+        return ChunkLayout(self.src, chunks, lambda: self.dst, self.tile, self.pads)
 
     def tiled(self, tile: int) -> "ChunkLayout":
         """This layout with every offset's segment moved to start on a multiple of ``tile`` rows of
         its chunk. The rows in between are padding (source row 0, never summed), so a chunk's
         products are one ``bmm`` over ``[rows / tile, tile, C]`` with each tile's weight."""
         device = self.src.device
-        chunks, pieces, moves, q0 = [], [], [], 0
+        chunks, pieces, moves, pads, q0 = [], [], [], [], 0
         for r0, r1, p0, n, segments, order, offsets, _ in self.chunks:
             if n == 0:
                 chunks.append((r0, r1, q0, 0, [], order, offsets, None))
                 moves.append(None)
+                pads.append(None)
                 continue
-            moved, shift, sizes, tiles, start = [], [], [], [], 0
+            moved, shift, sizes, tiles, gaps, start = [], [], [], [], [], 0
             for k, s, e in segments:
                 moved.append((k, start, start + e - s))
                 shift.append(start - s)
                 sizes.append(e - s)
                 tiles.append(-(-(e - s) // tile))
+                gaps.append((start + e - s, start + tiles[-1] * tile))
                 start += tiles[-1] * tile
+            pads.append(torch.cat([torch.arange(a, b, device=device) for a, b in gaps]))
             row = _moved_rows(shift, sizes, n, device)
             pieces.append(self.src.new_zeros(start).scatter_(0, row, self.src[p0:p0 + n]))
             tile_k = torch.repeat_interleave(torch.tensor([k for k, _, _ in segments], device=device),
@@ -306,7 +311,7 @@ class ChunkLayout:
                     dst[c0:].scatter_(0, _moved_rows(shift, sizes, n, device), self.dst[p0:p0 + n])
             return dst
         src = torch.cat(pieces) if pieces else self.src[:0]
-        return ChunkLayout(src, chunks, make_dst, tile)
+        return ChunkLayout(src, chunks, make_dst, tile, pads)
 
 
 def _moved_rows(shift, sizes, n: int, device) -> torch.Tensor:
