@@ -277,48 +277,49 @@ class ChunkLayout:
     def tiled(self, tile: int) -> "ChunkLayout":
         """This layout with every offset's segment moved to start on a multiple of ``tile`` rows of
         its chunk. The rows in between are padding (source row 0, never summed), so a chunk's
-        products are one ``bmm`` over ``[rows / tile, tile, C]`` with each tile's weight."""
+        products are one ``bmm`` over ``[rows / tile, tile, C]`` with each tile's weight. Built with
+        a few ops over all pairs at once (the Python loop only does list arithmetic)."""
         device = self.src.device
-        chunks, pieces, moves, pads, q0 = [], [], [], [], 0
+        shift, sizes, tile_ks, tile_counts, chunks, q0 = [], [], [], [], [], 0
         for r0, r1, p0, n, segments, order, offsets, _ in self.chunks:
-            if n == 0:
-                chunks.append((r0, r1, q0, 0, [], order, offsets, None))
-                moves.append(None)
-                pads.append(None)
-                continue
-            moved, shift, sizes, tiles, gaps, start = [], [], [], [], [], 0
+            moved, start = [], 0
             for k, s, e in segments:
+                tiles = -(-(e - s) // tile)
                 moved.append((k, start, start + e - s))
-                shift.append(start - s)
+                shift.append(q0 + start - p0 - s)       # layout position p0 + i -> q0 + start + (i - s)
                 sizes.append(e - s)
-                tiles.append(-(-(e - s) // tile))
-                gaps.append((start + e - s, start + tiles[-1] * tile))
-                start += tiles[-1] * tile
-            pads.append(torch.cat([torch.arange(a, b, device=device) for a, b in gaps]))
-            row = _moved_rows(shift, sizes, n, device)
-            pieces.append(self.src.new_zeros(start).scatter_(0, row, self.src[p0:p0 + n]))
-            tile_k = torch.repeat_interleave(torch.tensor([k for k, _, _ in segments], device=device),
-                                             torch.tensor(tiles, device=device), output_size=start // tile)
-            chunks.append((r0, r1, q0, start, moved, row.index_select(0, order).to(order.dtype), offsets, tile_k))
-            moves.append((p0, n, shift, sizes))
+                tile_ks.append(k)
+                tile_counts.append(tiles)
+                start += tiles * tile
+            chunks.append([r0, r1, q0, start, moved, order, offsets])
             q0 += start
+        n_pairs = sum(sizes)
+
+        def moved_rows():                                       # new position of every pair
+            moved = torch.repeat_interleave(torch.tensor(shift, dtype=torch.long, device=device),
+                                            torch.tensor(sizes, dtype=torch.long, device=device), output_size=n_pairs)
+            return moved.add_(torch.arange(n_pairs, device=device))
+        row = moved_rows()
+        src = self.src.new_zeros(q0).scatter_(0, row, self.src[:n_pairs])
+        tile_k = torch.repeat_interleave(torch.tensor(tile_ks, dtype=torch.long, device=device),
+                                         torch.tensor(tile_counts, dtype=torch.long, device=device),
+                                         output_size=q0 // tile)
+        padding = torch.ones(q0, dtype=torch.bool, device=device).index_fill_(0, row, False).nonzero().squeeze(1)
+        pad_ends = torch.searchsorted(padding, torch.tensor([c[2] + c[3] for c in chunks], device=device)).tolist()
+        pads, done = [], 0
+        for chunk, (r0, r1, p0, n, *_), end in zip(chunks, self.chunks, pad_ends):
+            c0, rows, order = chunk[2], chunk[3], chunk[5]
+            pads.append(padding[done:end] - c0)
+            done = end
+            if rows:
+                chunk[5] = row[p0:p0 + n].index_select(0, order).sub_(c0).to(order.dtype)
+                chunk.append(tile_k[c0 // tile:(c0 + rows) // tile])
+            else:
+                chunk.append(None)
 
         def make_dst():
-            dst = torch.zeros(q0, dtype=torch.long, device=device)
-            for (_, _, c0, *_), move in zip(chunks, moves):
-                if move is not None:
-                    p0, n, shift, sizes = move
-                    dst[c0:].scatter_(0, _moved_rows(shift, sizes, n, device), self.dst[p0:p0 + n])
-            return dst
-        src = torch.cat(pieces) if pieces else self.src[:0]
-        return ChunkLayout(src, chunks, make_dst, tile, pads)
-
-
-def _moved_rows(shift, sizes, n: int, device) -> torch.Tensor:
-    """int64 ``[n]``: row ``i + shift[segment of i]`` of each of a chunk's ``n`` pairs."""
-    row = torch.repeat_interleave(torch.tensor(shift, device=device), torch.tensor(sizes, device=device),
-                                  output_size=n)
-    return row.add_(torch.arange(n, device=device))
+            return torch.zeros(q0, dtype=torch.long, device=device).scatter_(0, moved_rows(), self.dst[:n_pairs])
+        return ChunkLayout(src, [tuple(c) for c in chunks], make_dst, tile, pads)
 
 
 def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -> ChunkLayout:
@@ -329,16 +330,16 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
     K, width = table.shape
     n = width - 1
     device = table.device
-    empty = table.new_empty(0)
+    empty, no_dst = table.new_empty(0), torch.empty(0, dtype=torch.long, device=device)
     if n == 0:
-        return ChunkLayout(empty, [], lambda: empty)
+        return ChunkLayout(empty, [], lambda: no_dst)
     rank = _exclusive_count(valid)                                 # [K, width] small ints
     per_row = (rank[K - 1, :n] + valid[K - 1, :n]).long()
     row_start = torch.cumsum(per_row, 0)
     P = int(row_start[-1])
     row_start -= per_row                                           # pairs with a smaller destination
     if P == 0:
-        return ChunkLayout(empty, [(0, n, 0, 0, [], None, None, None)], lambda: empty)
+        return ChunkLayout(empty, [(0, n, 0, 0, [], None, None, None)], lambda: no_dst)
     n_chunks = -(-P // budget_pairs)
     if n_chunks == 1:
         edges = [0, n]
