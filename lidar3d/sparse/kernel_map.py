@@ -93,18 +93,13 @@ class KernelMap:
         hits = torch.zeros(K * n_dst, dtype=torch.bool, device=device)
         hits[flat] = True
         hits = hits.view(K, n_dst)
-        rank = _exclusive_count(hits)                              # [K, n_dst] small ints
-        per_row = (rank[K - 1] + hits[K - 1]).long()
-        row_start = torch.cumsum(per_row, 0) - per_row            # pairs with a smaller destination
-        n_chunks = -(-P // budget_pairs)
-        if n_chunks == 1:
-            edges, bounds = [0, n_dst], [[ptr[k], ptr[k + 1]] for k in range(K)]
-        else:
-            cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
-            edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n_dst)]))
-            # one search gives every (offset, edge) bound
-            bounds = torch.searchsorted(flat, (torch.arange(K, device=device) * n_dst)[:, None] + edges[None, :])
-            edges, bounds = edges.tolist(), bounds.tolist()
+        rank, row_start, _ = _destination_starts(hits, n_dst)
+        edges = _chunk_edges(row_start, P, budget_pairs, n_dst)
+        if len(edges) == 2:
+            bounds = [[ptr[k], ptr[k + 1]] for k in range(K)]
+        else:   # one search gives every (offset, edge) bound
+            probes = (torch.arange(K, device=device) * n_dst)[:, None] + torch.tensor(edges, device=device)[None, :]
+            bounds = torch.searchsorted(flat, probes).tolist()
         slot = row_start.index_select(0, dst)
         slot += rank.view(-1).index_select(0, flat)
         # chunk-major layout (chunk, offset, destination): the offset-major pieces [k][c] in (c, k) order
@@ -113,14 +108,10 @@ class KernelMap:
         chunk_major = [k * C + c for c in range(C) for k in range(K)]
         chunks, p0 = [], 0
         for c in range(C):
-            segments, start = [], 0
-            for k in range(K):
-                size = sizes[k * C + c]
-                if size:
-                    segments.append((k, start, start + size))
-                    start += size
-            chunks.append([edges[c], edges[c + 1], p0, start, segments])
-            p0 += start
+            segments = _segments(sizes[c::C])
+            n_pairs = segments[-1][2] if segments else 0
+            chunks.append([edges[c], edges[c + 1], p0, n_pairs, segments])
+            p0 += n_pairs
 
         def reorder(t):
             if C == 1:
@@ -333,19 +324,10 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
     empty, no_dst = table.new_empty(0), torch.empty(0, dtype=torch.long, device=device)
     if n == 0:
         return ChunkLayout(empty, [], lambda: no_dst)
-    rank = _exclusive_count(valid)                                 # [K, width] small ints
-    per_row = (rank[K - 1, :n] + valid[K - 1, :n]).long()
-    row_start = torch.cumsum(per_row, 0)
-    P = int(row_start[-1])
-    row_start -= per_row                                           # pairs with a smaller destination
+    rank, row_start, P = _destination_starts(valid, n)
     if P == 0:
         return ChunkLayout(empty, [(0, n, 0, 0, [], None, None, None)], lambda: no_dst)
-    n_chunks = -(-P // budget_pairs)
-    if n_chunks == 1:
-        edges = [0, n]
-    else:
-        cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=device) * budget_pairs)
-        edges = torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n)])).tolist()
+    edges = _chunk_edges(row_start, P, budget_pairs, n)
     starts = torch.cat([row_start, row_start.new_full((1,), P)])[edges].tolist()
     src = torch.empty(P, dtype=table.dtype, device=device)
     slot = torch.empty(P, dtype=torch.long, device=device)   # destination-sorted position of each pair
@@ -367,12 +349,7 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
         local_order, offsets = order[p0:p1], (row_start[r0:r1] - p0).to(torch.int32)
         if p0:
             local_order -= p0
-        segments, start = [], 0
-        for k, size in enumerate(sizes):
-            if size:
-                segments.append((k, start, start + size))
-                start += size
-        layout_chunks.append((r0, r1, p0, p1 - p0, segments, local_order, offsets, None))
+        layout_chunks.append((r0, r1, p0, p1 - p0, _segments(sizes), local_order, offsets, None))
 
     def make_dst():
         dst = torch.empty(P, dtype=torch.long, device=device)
@@ -380,6 +357,36 @@ def _table_layout(table: torch.Tensor, valid: torch.Tensor, budget_pairs: int) -
             torch.add(valid[:, r0:r1].nonzero(as_tuple=True)[1], r0, out=dst[p0:p0 + m])
         return dst
     return ChunkLayout(src, layout_chunks, make_dst)
+
+
+def _destination_starts(hits: torch.Tensor, n: int):
+    """``(rank, row_start, P)`` of a pair mask ``hits`` bool ``[K, >= n]`` (offset, destination):
+    ``rank`` from :func:`_exclusive_count`, ``row_start`` int64 ``[n]`` the number of pairs with a
+    smaller destination, ``P`` the number of pairs."""
+    K = hits.shape[0]
+    rank = _exclusive_count(hits)
+    per_row = (rank[K - 1, :n] + hits[K - 1, :n]).long()
+    row_end = torch.cumsum(per_row, 0)
+    return rank, row_end - per_row, int(row_end[-1])
+
+
+def _chunk_edges(row_start: torch.Tensor, P: int, budget_pairs: int, n: int) -> list:
+    """Destination-row edges ``[0, ..., n]`` of chunks of at most ~``budget_pairs`` pairs."""
+    n_chunks = -(-P // budget_pairs)
+    if n_chunks <= 1:
+        return [0, n]
+    cuts = torch.searchsorted(row_start, torch.arange(1, n_chunks, device=row_start.device) * budget_pairs)
+    return torch.unique(torch.cat([cuts.new_zeros(1), cuts, cuts.new_full((1,), n)])).tolist()
+
+
+def _segments(sizes) -> list:
+    """``(k, s, e)`` of the non-empty offsets when offset ``k`` has ``sizes[k]`` consecutive pairs."""
+    segments, start = [], 0
+    for k, size in enumerate(sizes):
+        if size:
+            segments.append((k, start, start + size))
+            start += size
+    return segments
 
 
 def _exclusive_count(hits: torch.Tensor) -> torch.Tensor:
@@ -420,9 +427,9 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     ``searchsorted`` for the start of its z-run, and the next z offsets are read by walking the
     sorted keys (the key of ``z + 1`` is the next entry when it exists). Only half the columns are
     searched: ``j`` is the ``+o`` neighbour of ``i`` exactly when ``i`` is the ``-o`` neighbour of ``j``.
-    Every step is a dense tensor op over N (no boolean compaction). Returned as int64 ``[K, N + 1]``
-    whose last column is all -1, so the table is contiguous and flat indices ``k * (N + 1) + i``
-    address it directly; int32 (half the memory traffic of int64; every index op takes it).
+    Every step is a dense tensor op over N (no boolean compaction). Returned as ``[K, N + 1]`` whose
+    last column is all -1, so the table is contiguous and flat indices ``k * (N + 1) + i`` address it
+    directly; int32 (half the memory traffic of int64; every index op takes it), int64 past 2^31 sites.
     Pass a bool ``valid [K, N + 1]`` to also get the pair mask (``table >= 0``, centre row False)
     filled from the search hits instead of a pass over the table.
     """

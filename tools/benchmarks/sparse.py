@@ -11,6 +11,7 @@ spconv interleaved in the same process (the machine may be shared), medians of `
 from __future__ import annotations
 
 import json
+import os
 
 import torch
 
@@ -138,7 +139,6 @@ def _minkunet_stack(device):
 
 
 def run(args):
-    import os
     spconv = None if args.no_spconv else _spconv()
     load_before = os.getloadavg()[0]
     rows = []
