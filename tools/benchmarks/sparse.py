@@ -2,7 +2,8 @@
 
 Voxels lie on surfaces (floor, walls and spheres of a room, ``lidar3d.sparse.synthetic_scene``),
 sorted by (batch, x, y, z) like a voxeliser's output. Each case is timed with our layer and with
-spconv interleaved in the same process (the machine may be shared), medians of ``--repeat`` runs.
+spconv interleaved in the same process (the machine may be shared): ``--repeat`` rounds, each
+running a block of calls per library and case (one untimed, ``--block`` timed; see ``_bench_case``), medians.
 
 * ``fresh``: build the kernel map and run the forward (a new tensor every call);
 * ``cached``: forward with the map already built; ``fwd_bwd``: cached forward + backward;
@@ -21,7 +22,8 @@ from benchmarks.common import SavedTensorBytes, markdown_table, median_time, wri
 def add_arguments(parser):
     parser.add_argument("--sizes", type=int, nargs="+", default=[20000, 100000, 300000])
     parser.add_argument("--channels", type=int, nargs="+", default=[32, 64])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=5, help="rounds; each times --block calls per library")
+    parser.add_argument("--block", type=int, default=2, help="timed calls per library, case and round")
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--no-spconv", action="store_true", help="skip the spconv comparison")
 
@@ -85,18 +87,19 @@ def _bench_case(coords, c, args, spconv):
         def sp_fwd_bwd():
             ref(sp_grad).features.sum().backward()
         sp["fwd_bwd"] = sp_fwd_bwd
-    # interleave ours and spconv, several rounds, medians
+    # Each round runs, per case, a block of calls of each library (order alternating by round): one
+    # untimed call, then --block timed ones. The two libraries bring separate OpenMP runtimes whose
+    # idle worker spins for ~5 ms after a call; on 2 cores the first call after a switch shares a
+    # core with the other library's spinning worker (ours +1.5 ms at 21 k, spconv about unaffected),
+    # which neither library sees when it runs alone. The untimed call absorbs that.
     times = {k: [] for k in fns}
     sp_times = {k: [] for k in sp}
-    for name in fns:
-        fns[name]()
-        if name in sp:
-            sp[name]()
-    for _ in range(args.repeat):
+    for r in range(args.repeat):
         for name in fns:
-            times[name].append(median_time(fns[name], repeat=1, warmup=0, device=device))
-            if name in sp:
-                sp_times[name].append(median_time(sp[name], repeat=1, warmup=0, device=device))
+            blocks = [(fns[name], times[name])] + ([(sp[name], sp_times[name])] if name in sp else [])
+            for fn, out in (blocks if r % 2 == 0 else blocks[::-1]):
+                fn()
+                out += [median_time(fn, repeat=1, warmup=0, device=device) for _ in range(args.block)]
     for name, ts in times.items():
         row[f"{name}_ms"] = 1e3 * sorted(ts)[len(ts) // 2]
     for name, ts in sp_times.items():
@@ -159,7 +162,9 @@ def run(args):
                      "ratio_fwd_bwd", "max_abs_diff"]
         cols += ["saved_MB", "saved_B_per_voxel"]
         body = ("SubMConv3d 3x3x3 C->C on surface voxels (room: floor, walls, spheres), "
-                f"device {args.device}; times in ms are medians of {args.repeat} interleaved runs; "
+                f"device {args.device}; times in ms are medians of {args.repeat} rounds x {args.block} calls, the "
+                "libraries interleaved in blocks (one untimed call per block absorbs the other library's "
+                "spinning OpenMP worker); "
                 "ratio = ours / spconv 2.3.8 (< 1 is faster); saved = bytes autograd keeps for backward; "
                 "max_abs_diff = ours vs spconv output (spconv's CPU conv is not deterministic with more than "
                 "one thread: identical calls differ by up to ~0.7, so large values there are spconv's).\n\n"
