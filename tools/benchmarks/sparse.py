@@ -3,7 +3,8 @@
 Voxels lie on surfaces (floor, walls and spheres of a room, ``lidar3d.sparse.synthetic_scene``),
 sorted by (batch, x, y, z) like a voxeliser's output. Each case is timed with our layer and with
 spconv interleaved in the same process (the machine may be shared): ``--repeat`` rounds, each
-running a block of calls per library and case (one untimed, ``--block`` timed; see ``_bench_case``), medians.
+running a block of calls per library and case (one untimed, ``--block`` timed; see ``_bench_case``),
+with more rounds for small cases (``--min-seconds``), medians.
 
 * ``fresh``: build the kernel map and run the forward (a new tensor every call);
 * ``cached``: forward with the map already built; ``fwd_bwd``: cached forward + backward;
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import json
 import os
+import time
 
 import torch
 
@@ -24,6 +26,8 @@ def add_arguments(parser):
     parser.add_argument("--channels", type=int, nargs="+", default=[32, 64])
     parser.add_argument("--repeat", type=int, default=5, help="rounds; each times --block calls per library")
     parser.add_argument("--block", type=int, default=2, help="timed calls per library, case and round")
+    parser.add_argument("--min-seconds", type=float, default=3.0,
+                        help="keep adding rounds until a case has been timed this long (small cases)")
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
     parser.add_argument("--no-spconv", action="store_true", help="skip the spconv comparison")
 
@@ -92,12 +96,16 @@ def _bench_case(coords, c, args, spconv):
     # idle worker spins for ~5 ms after a call; on 2 cores the first call after a switch shares a
     # core with the other library's spinning worker (ours +1.5 ms at 21 k, spconv about unaffected),
     # which neither library sees when it runs alone. The untimed call absorbs that.
+    # Small cases run more rounds (until --min-seconds have passed), so that their medians span as
+    # much of the shared host's noise as the large ones do.
     times = {k: [] for k in fns}
     sp_times = {k: [] for k in sp}
-    for r in range(args.repeat):
+    start, r = time.perf_counter(), 0
+    while r < args.repeat or time.perf_counter() - start < args.min_seconds:
+        r += 1
         for name in fns:
             blocks = [(fns[name], times[name])] + ([(sp[name], sp_times[name])] if name in sp else [])
-            for fn, out in (blocks if r % 2 == 0 else blocks[::-1]):
+            for fn, out in (blocks if r % 2 else blocks[::-1]):
                 fn()
                 out += [median_time(fn, repeat=1, warmup=0, device=device) for _ in range(args.block)]
     for name, ts in times.items():
@@ -162,7 +170,8 @@ def run(args):
                      "ratio_fwd_bwd", "max_abs_diff"]
         cols += ["saved_MB", "saved_B_per_voxel"]
         body = ("SubMConv3d 3x3x3 C->C on surface voxels (room: floor, walls, spheres), "
-                f"device {args.device}; times in ms are medians of {args.repeat} rounds x {args.block} calls, the "
+                f"device {args.device}; times in ms are medians of at least {args.repeat} rounds (more until a case "
+                f"has run {args.min_seconds:g} s) x {args.block} calls, the "
                 "libraries interleaved in blocks (one untimed call per block absorbs the other library's "
                 "spinning OpenMP worker); "
                 "ratio = ours / spconv 2.3.8 (< 1 is faster); saved = bytes autograd keeps for backward; "
