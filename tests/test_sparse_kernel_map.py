@@ -160,3 +160,20 @@ def test_conv_layout_is_untiled_first_then_tiled():
     assert first.tile is None and km.conv_layout(False, 1000, tile=None) is first
     second = km.conv_layout(False, 1000, tile=16)
     assert second.tile == 16 and km.conv_layout(False, 1000, tile=16) is second
+
+
+def test_submanifold_transposed_tiled_layout_mirrors_the_forward_one():
+    """A training step tiles a submanifold map once: its transposed tiled layout is the forward tiled
+    one with mirrored offsets (the same tensors), and equals tiling the mirrored layout directly."""
+    km = build_submanifold_map(surface_voxels(800, seed=4))
+    K = km.kernel_volume
+    km.conv_layout(False, 300, tile=8)                      # forward: first untiled, then tiled
+    forward = km.conv_layout(False, 300, tile=8)
+    assert km.conv_layout(True, 300, tile=8).tile is None   # the first backward runs untiled
+    backward = km.conv_layout(True, 300, tile=8)
+    assert backward.tile == 8 and backward.src is forward.src and km.conv_layout(True, 300, tile=8) is backward
+    direct = km.dst_chunks(True, 300).tiled(8)
+    assert torch.equal(direct.src, backward.src) and torch.equal(direct.dst, backward.dst)
+    for a, b, pa, pb, f in zip(direct.chunks, backward.chunks, direct.pads, backward.pads, forward.chunks):
+        assert a[:5] == b[:5] and all(torch.equal(x, y) for x, y in zip(a[5:], b[5:])) and torch.equal(pa, pb)
+        assert torch.equal(b[7], K - 1 - f[7])

@@ -225,6 +225,18 @@ class SubmanifoldMap(KernelMap):
                 self._groups[key] = _table_layout(self.padded_table, self.valid, budget_pairs)
         return self._groups[key]
 
+    def conv_layout(self, transposed: bool, budget_pairs: int, tile: int = None) -> "ChunkLayout":
+        """:meth:`KernelMap.conv_layout`, except that the transposed tiled copy is the forward one
+        mirrored (tiling moves segments by position only), so a training step converts once."""
+        mirror_key = ("tiled", True, budget_pairs, tile)
+        if (transposed and tile is not None and mirror_key not in self._groups
+                and ("chunks", True, budget_pairs) in self._groups):
+            forward_key = ("tiled", False, budget_pairs, tile)
+            if forward_key not in self._groups:
+                self._groups[forward_key] = self.dst_chunks(False, budget_pairs).tiled(tile)
+            self._groups[mirror_key] = self._groups[forward_key].mirrored(self.kernel_volume)
+        return super().conv_layout(transposed, budget_pairs, tile)
+
 
 class ChunkLayout:
     """The pairs of one kernel map and direction, ordered for the chunked conv.
