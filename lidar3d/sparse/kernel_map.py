@@ -137,15 +137,21 @@ class KernelMap:
         a fresh forward) gets the untiled :meth:`dst_chunks` layout, the cheapest to build; later
         calls get its ``tile``-row tiled copy (:meth:`ChunkLayout.tiled`, derived once), whose
         products are one batched GEMM per chunk."""
-        key = ("chunks", transposed, budget_pairs)
-        reused = key in self._groups
+        reused = ("chunks", transposed, budget_pairs) in self._groups
         layout = self.dst_chunks(transposed, budget_pairs)
         if tile is None or not reused:
             return layout
+        return self.tiled_layout(transposed, budget_pairs, tile)
+
+    def tiled_layout(self, transposed: bool, budget_pairs: int, tile: int) -> "ChunkLayout":
+        """The ``tile``-row tiled copy of :meth:`dst_chunks` (built once, cached)."""
         key = ("tiled", transposed, budget_pairs, tile)
         if key not in self._groups:
-            self._groups[key] = layout.tiled(tile)
+            self._groups[key] = self._build_tiled(transposed, budget_pairs, tile)
         return self._groups[key]
+
+    def _build_tiled(self, transposed: bool, budget_pairs: int, tile: int) -> "ChunkLayout":
+        return self.dst_chunks(transposed, budget_pairs).tiled(tile)
 
     def num_pairs(self) -> int:
         return int(self.in_idx.numel()) + (self.n_in if self.identity_offset is not None else 0)
@@ -225,17 +231,12 @@ class SubmanifoldMap(KernelMap):
                 self._groups[key] = _table_layout(self.padded_table, self.valid, budget_pairs)
         return self._groups[key]
 
-    def conv_layout(self, transposed: bool, budget_pairs: int, tile: int = None) -> "ChunkLayout":
-        """:meth:`KernelMap.conv_layout`, except that the transposed tiled copy is the forward one
-        mirrored (tiling moves segments by position only), so a training step converts once."""
-        mirror_key = ("tiled", True, budget_pairs, tile)
-        if (transposed and tile is not None and mirror_key not in self._groups
-                and ("chunks", True, budget_pairs) in self._groups):
-            forward_key = ("tiled", False, budget_pairs, tile)
-            if forward_key not in self._groups:
-                self._groups[forward_key] = self.dst_chunks(False, budget_pairs).tiled(tile)
-            self._groups[mirror_key] = self._groups[forward_key].mirrored(self.kernel_volume)
-        return super().conv_layout(transposed, budget_pairs, tile)
+    def _build_tiled(self, transposed: bool, budget_pairs: int, tile: int) -> "ChunkLayout":
+        """The transposed tiled copy is the forward one mirrored (tiling moves segments by position
+        only), so a training step tiles a map once."""
+        if transposed:
+            return self.tiled_layout(False, budget_pairs, tile).mirrored(self.kernel_volume)
+        return super()._build_tiled(False, budget_pairs, tile)
 
 
 class ChunkLayout:
