@@ -1,13 +1,17 @@
-"""KITTI 3D object AP, computed the way the official devkit (``evaluate_object_3d_offline``) does.
+"""KITTI 3D object AP, computed the way the official devkit does (``cpp/evaluate_object.cpp`` of the
+3D object benchmark and its Python port ``kitti_object_eval_python``, which MMDetection3D and OpenPCDet
+report on val). Some older forks of ``evaluate_object_3d_offline.cpp`` ignore a GT box only below the
+minimum height; the devkit ignores it at that height too, and so does this module.
 
 Per class (Car/Pedestrian/Cyclist, IoU 0.7/0.5/0.5), difficulty (Easy/Moderate/Hard: minimum 2D box
 height 40/25/25 px, maximum occlusion 0/1/2, maximum truncation 0.15/0.30/0.50) and metric (BEV,
 3D rotated IoU):
 
-* GT of the class inside the difficulty count (2D height >= the minimum, occlusion and truncation <=
-  the maxima); GT of the class outside it, and the neighbour classes
-  (Van for Car, Person_sitting for Pedestrian), are *ignored*: matching them is neither TP nor FP.
-  Detections whose 2D box is lower than the minimum height are ignored the same way.
+* GT of the class inside the difficulty count: 2D box height strictly above the minimum (a 40.00 px
+  box is not easy), occlusion and truncation at most the maxima. GT of the class outside it, and the
+  neighbour classes (Van for Car, Person_sitting for Pedestrian, at every difficulty), are *ignored*:
+  matching them is neither TP nor FP. Detections whose 2D box height, truncated to whole pixels, is
+  below the minimum (a 25.00 px box counts at moderate) are ignored the same way, whatever their class.
 * A first matching pass (each GT takes its best-scoring overlapping detection) collects TP scores;
   41 score thresholds are chosen from them at evenly spaced recall positions.
 * At every threshold a second pass (each GT takes its best-overlapping detection) counts TP/FP/FN.
@@ -82,7 +86,7 @@ def _clean(gt: Dict, dt: Dict, cls: str, diff: int):
     same = gt_names == cls_l
     neighbour = gt_names == NEIGHBOUR_CLASS.get(cls_l, "\0")
     hard = (gt["occluded"] > MAX_OCCLUSION[diff]) | (gt["truncated"] > MAX_TRUNCATION[diff]) | \
-           (height < MIN_HEIGHT[diff])
+           (height <= MIN_HEIGHT[diff])
     ig_gt = np.full(len(gt_names), -1, dtype=np.int64)
     ig_gt[neighbour | (same & hard)] = 1
     ig_gt[same & ~hard] = 0
