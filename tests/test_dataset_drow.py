@@ -35,7 +35,9 @@ def test_loader_and_metric(tmp_path):
     metric.process([dict(centers=x["gt_centers"], scores=np.ones(len(x["gt_centers"]))) for x in samples],
                    collate(samples))
     out = metric.evaluate()
-    assert out["AP_0.5"] == pytest.approx(1.0) and out["AP_0.3"] == pytest.approx(1.0)
+    n = sum(len(x["gt_centers"]) for x in samples)   # the reference AP of a perfect detector: 1 - 1/#GT
+    assert out["AP_0.5"] == pytest.approx(1 - 1 / n) and out["AP_0.3"] == pytest.approx(1 - 1 / n)
+    assert out["peak_F1_0.5"] == pytest.approx(1.0) and out["EER_0.5"] == pytest.approx(1.0)
 
 
 def test_bad_inputs(tmp_path):
