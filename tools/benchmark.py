@@ -7,7 +7,6 @@ Each NAME is a module `tools/benchmarks/NAME.py` with `add_arguments(parser)` (o
 """
 import argparse
 import importlib
-import json
 import os
 import pkgutil
 import sys
@@ -15,6 +14,8 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.dirname(HERE))
 sys.path.insert(0, HERE)
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 
 def available():
@@ -52,7 +53,7 @@ def main(argv=None):
             margs = args
         torch.set_num_threads(margs.threads)
         out[name] = mod.run(margs)
-    print(json.dumps(out if len(out) > 1 else out[todo[0]], indent=2, default=str))
+    print(strict_json.dumps(out if len(out) > 1 else out[todo[0]], indent=2, default=str))
 
 
 if __name__ == "__main__":

@@ -14,11 +14,12 @@ arguments), ``max_range`` (m, detections beyond it dropped), ``precise_bn``
 (``dict(dataset=..., num_frames=N)``: recompute BN statistics on training frames first) and ``study`` (radii, distance_bins, crowd_bins).
 """
 import argparse
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -100,7 +101,7 @@ def main(argv=None):
     res["device"] = device
     paths = write_report(res, args.out_dir, title=str(cfg.get("title", "2D vs 3D person detection")),
                          img_dir=args.img_dir)
-    print(json.dumps(res["table_6_1"], indent=1))
+    print(strict_json.dumps(res["table_6_1"], indent=1))
     print("wrote " + ", ".join(paths.values()))
     return res, paths
 

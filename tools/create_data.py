@@ -19,16 +19,17 @@ Frames listed in a split but absent on disk are skipped with a message.
 """
 import argparse
 import glob
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from lidar3d.utils import strict_json  # noqa: E402
+
 
 def _dump(obj, path):
     with open(path, "w") as f:
-        json.dump(obj, f)
+        strict_json.dump(obj, f)
     print(f"wrote {path}")
 
 

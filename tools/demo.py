@@ -7,13 +7,14 @@ CONFIG defaults to :data:`DEMO_CONFIG`; the demo is exactly ``tools/train.py`` f
 ``tools/test.py`` on the best (else latest) checkpoint, so switching the demo is a one-line change.
 """
 import argparse
-import json
 import os
 import sys
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, REPO)
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 DEMO_CONFIG = os.path.join(REPO, "configs", "lidar2d", "dr_spaam_rt_sim2d.py")  # the real-time DR-SPAAM preset
 
@@ -48,7 +49,7 @@ def main(argv=None):
     print(f"[demo] evaluating {_short(ckpt)}")
     metrics = Runner.from_cfg(cfg, device=args.device).test(ckpt)
     shown = {k: v for k, v in metrics.items() if "/" not in k} or metrics
-    print("[demo] metrics: " + json.dumps(shown, indent=None))
+    print("[demo] metrics: " + strict_json.dumps(shown, indent=None))
     primary = runner.primary_metric
     if primary in metrics:
         print(f"[demo] {primary} = {metrics[primary]:.4f}  ({time.time() - start:.0f} s)")

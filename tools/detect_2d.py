@@ -16,7 +16,6 @@ or the ``scan_angles`` stored in an ``.npz``. Each output line is a JSON object
 ``{"frame": i, "stamp": t, "centers": [[x, y], ...], "scores": [...]}`` in the sensor frame (metres).
 """
 import argparse
-import json
 import math
 import os
 import sys
@@ -24,6 +23,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 SENSORS = dict(drow=(450, 224.5), jrdb=(1091, 360.0))
 
@@ -152,7 +153,7 @@ def main(argv=None):
             total += det.timings["total"]
             rec = dict(frame=i, stamp=None if stamps is None else float(stamps[i]),
                        centers=np.round(centers, 4).tolist(), scores=np.round(scores, 4).tolist())
-            out.write(json.dumps(rec) + "\n")
+            out.write(strict_json.dumps(rec) + "\n")
             if args.png_dir:
                 save_frame_png(os.path.join(args.png_dir, f"{i:06d}.png"), ranges, angles, centers, scores,
                                args.png_thresh, det.model.max_range)

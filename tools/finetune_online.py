@@ -10,11 +10,12 @@ so batches mix scenes, runs one small update (eq. 5.2's split when the model use
 ``--update-every`` labelled frames, and logs the distance AP on ``val_dataloader`` every K updates.
 """
 import argparse
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -90,11 +91,11 @@ def main(argv=None):
     out = dict(history=tuner.history, updates=tuner.updates, frames=tuner.frames, labelled=tuner.labelled,
                replay=not args.no_replay, lr=args.lr, batch_size=args.batch_size, losses=tuner.losses)
     for h in tuner.history:
-        print(json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in h.items()}))
+        print(strict_json.dumps({k: (round(v, 4) if isinstance(v, float) else v) for k, v in h.items()}))
     if args.out:
         os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
         with open(args.out, "w") as f:
-            json.dump(out, f, indent=1)
+            strict_json.dump(out, f, indent=1)
     return out
 
 

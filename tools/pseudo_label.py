@@ -12,11 +12,12 @@ against the annotations when the dataset has them (thesis table 5.2); ``--plot``
 distribution of the pseudo-labels against the annotations in the camera's view (thesis fig. 5.3).
 """
 import argparse
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -56,7 +57,7 @@ def main(argv=None):
     name = args.name or f"{os.path.splitext(os.path.basename(args.config))[0]}_{args.split}_{args.source}"
     path = write_labels(result, args.out_dir, name)
     stats = summary_stats(result["stats"])
-    print(json.dumps(stats, indent=1))
+    print(strict_json.dumps(stats, indent=1))
     print(f"wrote {path}")
     if args.plot:
         from lidar3d.visualization.label_distances import plot_label_distances

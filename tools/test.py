@@ -7,11 +7,12 @@
 Prints the metrics as JSON and, with ``--out``, writes them to that file.
 """
 import argparse
-import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+from lidar3d.utils import strict_json  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -38,7 +39,10 @@ def main(argv=None):
     runner = Runner.from_cfg(cfg, device=args.device)
     metrics = runner.test(args.checkpoint)
     if is_main_process():
-        text = json.dumps(metrics, indent=2)
+        for key in strict_json.non_finite_keys(metrics):
+            print(f"note: {key} is not a number (nothing to measure, e.g. a class without ground truth); "
+                  f"written as null", file=sys.stderr)
+        text = strict_json.dumps(metrics, indent=2)
         print(text)
         if args.out:
             os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)

@@ -210,7 +210,7 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
 def write_frame_association(subset_root: str, seq: str) -> str:
     """Write ``timestamps/<seq>/frames_pc_im_laser.json``: for each cloud frame the nearest camera frame
     and laser scan in time (the DR-SPAAM preprocessing output, read back by :class:`JRDBDataset`)."""
-    import json
+    from ..utils import strict_json
 
     ts = os.path.join(subset_root, "timestamps", seq)
     pc = read_frame_times(os.path.join(ts, "frames_pc.json"))
@@ -230,5 +230,5 @@ def write_frame_association(subset_root: str, seq: str) -> str:
         data.append(entry)
     path = os.path.join(ts, "frames_pc_im_laser.json")
     with open(path, "w") as f:
-        json.dump(dict(data=data), f)
+        strict_json.dump(dict(data=data), f)
     return path

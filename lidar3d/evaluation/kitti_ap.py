@@ -279,5 +279,5 @@ class KittiMetric(BaseMetric):
             for dname in DIFFICULTIES:
                 vals = [ap[f"{c}_{metric}_{dname}_R40"] for c in self.classes]
                 vals = [v for v in vals if not np.isnan(v)]
-                out[f"kitti/mAP_{metric}_{dname}_R40"] = float(np.mean(vals)) if vals else 0.0
+                out[f"kitti/mAP_{metric}_{dname}_R40"] = float(np.mean(vals)) if vals else float("nan")
         return out

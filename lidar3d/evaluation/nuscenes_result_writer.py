@@ -6,12 +6,12 @@ detection_name, detection_score, attribute_name}`` in the global frame.
 """
 from __future__ import annotations
 
-import json
 from typing import Dict, List, Sequence
 
 import numpy as np
 
 from ..datasets.nuscenes_geometry import lidar_boxes_to_global
+from ..utils import strict_json
 
 # attribute given to a class when the detector predicts none (moving vs static from the speed)
 _MOVING, _STATIC = 0.2, {"car": "vehicle.parked", "truck": "vehicle.parked", "bus": "vehicle.stopped",
@@ -50,5 +50,5 @@ def write_nuscenes_results(path: str, results: Dict[str, List[Dict]], use_lidar:
     doc = dict(meta=dict(use_camera=use_camera, use_lidar=use_lidar, use_radar=False, use_map=False,
                          use_external=False), results=results)
     with open(path, "w") as f:
-        json.dump(doc, f)
+        strict_json.dump(doc, f)
     return path

@@ -10,7 +10,6 @@ per-beam targets (thesis table 5.2) are accumulated too.
 """
 from __future__ import annotations
 
-import json
 import os
 from typing import Any, Dict, Iterable, Optional, Tuple
 
@@ -20,6 +19,7 @@ import torch
 from .frame_labels import TargetConfig, label_sample, true_point_classes
 from .pseudo_label_dataset import frame_key
 from .pseudo_labels import PseudoLabelConfig, label_rates, scan_to_xy
+from ..utils import strict_json
 
 MEAN_PERSON_BOX = (0.9, 0.5, 1.7)    # l, w, h (m): the thesis's mean JRDB box footprint, typical height
 
@@ -110,5 +110,5 @@ def write_labels(result: Dict[str, Any], out_dir: str, name: str) -> str:
     path = os.path.join(out_dir, f"{name}.json")
     stats = summary_stats(result["stats"])
     with open(path, "w") as f:
-        json.dump(dict(labels=result["labels"], pseudo_labels=result["pseudo_labels"], stats=stats), f)
+        strict_json.dump(dict(labels=result["labels"], pseudo_labels=result["pseudo_labels"], stats=stats), f)
     return path

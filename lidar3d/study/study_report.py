@@ -14,7 +14,6 @@
 """
 from __future__ import annotations
 
-import json
 import os
 from typing import Any, Dict, List, Optional, Sequence
 
@@ -23,6 +22,7 @@ import numpy as np
 from ..evaluation.jrdb_metric import JRDBMetric
 from .eer import detected_by_table, detected_mask, eer_threshold
 from .late_fusion import Detections, LateFusion
+from ..utils import strict_json
 
 SETTINGS = ("default", "2d_visible")
 
@@ -177,5 +177,5 @@ def write_report(res: Dict[str, Any], out_dir: str, title: str = "2D vs 3D perso
     with open(os.path.join(out_dir, "report.md"), "w") as f:
         f.write(md)
     with open(os.path.join(out_dir, "results.json"), "w") as f:
-        json.dump(res, f, indent=1, default=float)
+        strict_json.dump(res, f, indent=1)
     return dict(report=os.path.join(out_dir, "report.md"), results=os.path.join(out_dir, "results.json"), **plots)

@@ -14,13 +14,13 @@ Full attention stops where its saved bytes would pass ``--full-limit-gb`` (8 GB)
 from __future__ import annotations
 
 import copy
-import json
 import statistics
 import time
 
 import torch
 
 from .common import SavedTensorBytes, write_section
+from lidar3d.utils import strict_json
 
 DEFAULT_SIZES = "1000,2000,4000,8000,16000,32000,64000,100000"
 TYPES = "Full,Local,BigBird,GHA"
@@ -149,7 +149,7 @@ def run(args):
                 if device.type == "cuda":
                     row["cuda_peak_MB"] = (torch.cuda.max_memory_allocated() - base) / 2 ** 20
             rows.append(row)
-            print(json.dumps(row), flush=True)
+            print(strict_json.dumps(row), flush=True)
             del block, topology
     by = {(r["N"], r["attention"]): r for r in rows}
     for r in rows:

@@ -12,13 +12,13 @@ with more rounds for small cases (``--min-seconds``), medians.
 """
 from __future__ import annotations
 
-import json
 import os
 import time
 
 import torch
 
 from benchmarks.common import SavedTensorBytes, markdown_table, median_time, write_section
+from lidar3d.utils import strict_json
 
 
 def add_arguments(parser):
@@ -158,7 +158,7 @@ def run(args):
         for c in args.channels:
             row = _bench_case(coords, c, args, spconv)
             rows.append(row)
-            print(json.dumps(row), flush=True)
+            print(strict_json.dumps(row), flush=True)
     stack = _minkunet_stack(args.device)
     load = (load_before, os.getloadavg()[0])  # 1-minute load average: the machine may be shared
     result = dict(device=args.device, spconv=spconv is not None, submconv=rows, minkunet_stack=stack,

@@ -1,7 +1,6 @@
 """Build the ground-truth database that :class:`ObjectSample` draws from (run by tools/create_data.py)."""
 from __future__ import annotations
 
-import json
 import os
 from typing import Dict, List
 
@@ -9,6 +8,7 @@ import numpy as np
 import torch
 
 from ..io.bin_reader import write_points_bin
+from ...utils import strict_json
 
 
 def kitti_difficulty(annos: Dict, keep: np.ndarray) -> np.ndarray:
@@ -54,5 +54,5 @@ def create_gt_database(dataset, root: str, prefix: str) -> str:
                                    difficulty=int(diff[j]), frame_id=fid))
     path = os.path.join(root, f"{prefix}_dbinfos_train.json")
     with open(path, "w") as f:
-        json.dump(infos, f)
+        strict_json.dump(infos, f)
     return path

@@ -8,7 +8,6 @@ Each validation appends ``{"mode": "val", "epoch", "iter", <each metric>}``. Ran
 """
 from __future__ import annotations
 
-import json
 import math
 import os
 import time
@@ -18,6 +17,7 @@ from typing import Dict, Optional
 from ...registry import HOOKS
 from ..dist import is_main_process
 from .hook import Hook
+from ...utils import strict_json
 
 
 @HOOKS.register()
@@ -97,7 +97,7 @@ class LoggerHook(Hook):
 
     def _write(self, record) -> None:
         with open(self.path, "a") as f:
-            f.write(json.dumps(record) + "\n")
+            f.write(strict_json.dumps(record) + "\n")
 
     def after_train_epoch(self, runner) -> None:
         if is_main_process() and self._bar is not None and runner.by_epoch:
@@ -107,7 +107,12 @@ class LoggerHook(Hook):
     def after_val(self, runner, metrics) -> None:
         if not is_main_process() or self.path is None:
             return
-        self._write(dict(mode="val", epoch=runner.epoch_number, iter=runner.iter, **{k: float(v) for k, v in metrics.items()}))
+        record = dict(mode="val", epoch=runner.epoch_number, iter=runner.iter, **{k: float(v) for k, v in metrics.items()})
+        missing = strict_json.non_finite_keys(record)
+        if missing:
+            runner.log(f"{', '.join(missing)}: not a number (nothing to measure, e.g. a class without ground "
+                       f"truth); written as null in {self.filename}")
+        self._write(record)
         text = ", ".join(f"{k}={v:.4f}" for k, v in metrics.items())
         runner.log(f"val @ epoch {runner.epoch_number} iter {runner.iter}: {text}")
         if self._writer is not None:
