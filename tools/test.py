@@ -2,9 +2,13 @@
 """Evaluate a checkpoint on the test split (``test_dataloader``/``test_evaluator``, default: the val ones).
 
     python tools/test.py CONFIG CHECKPOINT [--cfg-options k=v ...] [--out metrics.json] [--device cpu]
+    python tools/test.py CONFIG CHECKPOINT --dump DIR          # also write every prediction into DIR
     torchrun --nproc_per_node=N tools/test.py CONFIG CHECKPOINT     # predictions gathered from all ranks
 
-Prints the metrics as JSON and, with ``--out``, writes them to that file.
+Prints the metrics as JSON and, with ``--out``, writes them to that file. ``--dump`` adds a
+:class:`~lidar3d.evaluation.prediction_dump.PredictionDump` to the test evaluators, which writes each
+prediction in its benchmark's result format (KITTI label files, the nuScenes results JSON, DROW /
+DR-SPAAM detection files, ScanNet label files, JSON boxes; see that module).
 """
 import argparse
 import os
@@ -21,9 +25,19 @@ def parse_args(argv=None):
     p.add_argument("checkpoint", help="checkpoint file (.pth)")
     p.add_argument("--cfg-options", nargs="+", default=[], metavar="KEY=VALUE", help="override config keys")
     p.add_argument("--out", help="write the metrics as JSON to this file")
+    p.add_argument("--dump", metavar="DIR", help="also write every prediction in its benchmark's format into DIR")
     p.add_argument("--work-dir", help="work dir (default: cfg.work_dir or work_dirs/<config name>)")
     p.add_argument("--device", help="cuda, cuda:K or cpu (default: cuda when available)")
     return p.parse_args(argv)
+
+
+def add_prediction_dump(cfg, out_dir):
+    """Append a PredictionDump writing into ``out_dir`` to the config's test evaluators (default: the val ones)."""
+    from lidar3d.evaluation.prediction_dump import class_names_from_cfg
+
+    evaluators = cfg.get("test_evaluator") or cfg.get("val_evaluator") or []
+    evaluators = list(evaluators) if isinstance(evaluators, (list, tuple)) else [evaluators]
+    cfg.test_evaluator = evaluators + [dict(type="PredictionDump", out_dir=out_dir, classes=class_names_from_cfg(cfg))]
 
 
 def main(argv=None):
@@ -36,6 +50,8 @@ def main(argv=None):
     cfg.merge_from_dotlist(args.cfg_options)
     if args.work_dir:
         cfg.work_dir = args.work_dir
+    if args.dump:
+        add_prediction_dump(cfg, args.dump)
     runner = Runner.from_cfg(cfg, device=args.device)
     metrics = runner.test(args.checkpoint)
     if is_main_process():
@@ -48,6 +64,8 @@ def main(argv=None):
             os.makedirs(os.path.dirname(os.path.abspath(args.out)), exist_ok=True)
             with open(args.out, "w") as f:
                 f.write(text + "\n")
+        if args.dump:
+            print(f"predictions written to {os.path.abspath(args.dump)}", file=sys.stderr)
     return metrics
 
 

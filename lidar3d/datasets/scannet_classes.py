@@ -26,3 +26,16 @@ def map_nyu40(labels: np.ndarray, ids) -> np.ndarray:
     table = nyu40_lookup(ids)
     valid = (labels >= 0) & (labels <= 40)
     return np.where(valid, table[np.clip(labels, 0, 40)], -1)
+
+
+def benchmark_to_nyu40(indices, ids=SEG_NYU40_IDS) -> np.ndarray:
+    """Benchmark class indices ``[N]`` -> their NYU40 ids ``[N]`` (the ids the ScanNet server expects).
+
+    The inverse of :func:`map_nyu40` on the benchmark classes; an index outside ``[0, len(ids))``
+    (an ignored label) has no NYU40 id and is an error.
+    """
+    indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+    bad = (indices < 0) | (indices >= len(ids))
+    if bad.any():
+        raise ValueError(f"benchmark_to_nyu40: class index {int(indices[bad][0])} is outside [0, {len(ids)})")
+    return np.asarray(ids, dtype=np.int64)[indices]

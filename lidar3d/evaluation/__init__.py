@@ -6,3 +6,4 @@ from . import nuscenes_metric  # noqa: F401
 from . import scannet_det_metric  # noqa: F401
 from . import jrdb_metric  # noqa: F401
 from . import ap_2d  # noqa: F401
+from . import prediction_dump  # noqa: F401

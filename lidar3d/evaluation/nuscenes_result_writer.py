@@ -6,6 +6,7 @@ detection_name, detection_score, attribute_name}`` in the global frame.
 """
 from __future__ import annotations
 
+import json
 from typing import Dict, List, Sequence
 
 import numpy as np
@@ -52,3 +53,29 @@ def write_nuscenes_results(path: str, results: Dict[str, List[Dict]], use_lidar:
     with open(path, "w") as f:
         strict_json.dump(doc, f)
     return path
+
+
+RECORD_KEYS = ("sample_token", "translation", "size", "rotation", "velocity", "detection_name", "detection_score",
+               "attribute_name")
+
+
+def read_nuscenes_results(path) -> Dict[str, List[Dict]]:
+    """``{sample_token: [record]}`` of a results JSON, checking the official top-level and record keys
+    (the devkit's own ``load_prediction`` reads the same file into ``EvalBoxes``)."""
+    from ..datasets.io.errors import DataFormatError, require_file
+
+    require_file(path)
+    with open(path) as f:
+        try:
+            doc = json.load(f)
+        except ValueError as err:
+            raise DataFormatError(path, f"not JSON ({err})") from None
+    if not isinstance(doc, dict) or "results" not in doc or "meta" not in doc:
+        raise DataFormatError(path, "expected {'meta': {...}, 'results': {sample_token: [box, ...]}}")
+    for token, records in doc["results"].items():
+        for i, rec in enumerate(records):
+            missing = [k for k in RECORD_KEYS if k not in rec]
+            if missing or rec["sample_token"] != token:
+                raise DataFormatError(path, f"results[{token!r}][{i}]: missing keys {missing}" if missing else
+                                      f"results[{token!r}][{i}] has sample_token {rec['sample_token']!r}")
+    return doc["results"]
