@@ -1,10 +1,13 @@
 """BoxAP: per-class average precision of 3D box detections at IoU thresholds (BEV, 3D or axis-aligned).
 
-A generic detection metric for worlds without an official evaluator (the synthetic 3D scenes and rooms).
-Matching is VOC style, per sample: each detection, in order of decreasing score, is a true positive
-when its highest-IoU ground truth of the same class has IoU >= threshold and no higher-scoring detection
-took that ground truth; AP is the area under the monotone precision envelope (all-point interpolation).
-A class without ground truth in the whole set is left out of the mean.
+A generic detection metric for worlds without an official evaluator (the synthetic 3D scenes and rooms),
+following the PASCAL VOC 2010+ devkit: per sample, each detection, in order of decreasing score, is a
+true positive when its highest-IoU ground truth of the same class has IoU >= threshold (``strict``:
+> threshold, the rule of VoteNet's and 3DETR's ScanNet evaluation) and no higher-scoring detection took
+that ground truth; otherwise it is a false positive, even when another ground truth above the threshold
+is still free. AP is the area under the monotone precision envelope (all-point interpolation). A class
+without ground truth in the whole set is left out of the mean; one with ground truth but no detection
+counts 0.
 """
 from __future__ import annotations
 
@@ -43,15 +46,17 @@ def average_precision(tp: np.ndarray, scores: np.ndarray, num_gt: int) -> float:
     return float((steps * envelope).sum())
 
 
-def match_detections(iou: np.ndarray, scores: np.ndarray, threshold: float) -> np.ndarray:
-    """True-positive flags ``[D]`` for one sample and class from ``iou [D, G]`` (VOC rule, vectorised)."""
+def match_detections(iou: np.ndarray, scores: np.ndarray, threshold: float, strict: bool = False) -> np.ndarray:
+    """True-positive flags ``[D]`` for one sample and class from ``iou [D, G]`` (VOC rule, vectorised);
+    a match needs IoU >= ``threshold`` (> with ``strict``)."""
     d, g = iou.shape
     tp = np.zeros(d, dtype=bool)
     if d == 0 or g == 0:
         return tp
     order = np.argsort(-scores, kind="stable")
     best = iou.argmax(1)[order]
-    ok = iou.max(1)[order] >= threshold
+    best_iou = iou.max(1)[order]
+    ok = best_iou > threshold if strict else best_iou >= threshold
     cand = np.nonzero(ok)[0]
     _, first = np.unique(best[cand], return_index=True)  # first (highest-score) claimant of each GT
     tp[order[cand[first]]] = True
@@ -67,7 +72,7 @@ class BoxAP(BaseMetric):
     """
 
     def __init__(self, class_names: Sequence[str], iou_thresholds: Sequence[float] = (0.25, 0.5),
-                 iou_type: str = "bev"):
+                 iou_type: str = "bev", strict: bool = False):
         super().__init__()
         if iou_type not in _IOU:
             raise KeyError(f"BoxAP: iou_type must be one of {sorted(_IOU)}, got {iou_type!r}")
@@ -76,6 +81,7 @@ class BoxAP(BaseMetric):
         self.class_names = list(class_names)
         self.iou_thresholds = [float(t) for t in iou_thresholds]
         self.iou_type = iou_type
+        self.strict = bool(strict)
         self.primary = f"mAP_{iou_type}@{self.iou_thresholds[0]:g}"
 
     def process(self, predictions: List[Dict[str, Any]], batch: Dict[str, Any]) -> None:
@@ -108,7 +114,7 @@ class BoxAP(BaseMetric):
                 sc = r["scores"][dm]
                 scores[c].append(sc)
                 for t in self.iou_thresholds:
-                    tps[(c, t)].append(match_detections(iou, sc, t))
+                    tps[(c, t)].append(match_detections(iou, sc, t, self.strict))
         out: Dict[str, float] = {}
         for t in self.iou_thresholds:
             aps = []

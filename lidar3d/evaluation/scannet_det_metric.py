@@ -1,7 +1,11 @@
-"""ScanNet detection mAP@0.25 / mAP@0.5: per-class VOC AP of axis-aligned 3D boxes.
+"""ScanNet detection mAP@0.25 / mAP@0.5, as VoteNet's and 3DETR's AP calculator (``eval_det``) computes it.
 
-The matching and AP are the project's :class:`BoxAP` (VOC rule, all-point AP) with the ScanNet
-settings: the 18 benchmark classes, axis-aligned 3D IoU, thresholds 0.25 and 0.5.
+Per class, detections of all scenes in decreasing score order; each takes its highest-IoU ground truth
+(axis-aligned 3D IoU) and is a true positive when that IoU exceeds the threshold (strictly) and no
+higher-scoring detection took it, else a false positive; AP is the VOC all-point area under the precision
+envelope; the mean runs over the classes with ground truth (a class with ground truth but no detection
+counts 0). This is :class:`BoxAP` with ``strict=True`` and the ScanNet settings: the 18 benchmark
+classes, thresholds 0.25 and 0.5.
 """
 from __future__ import annotations
 
@@ -19,4 +23,4 @@ class ScanNetDetMetric(BoxAP):
         from ..datasets.scannet_classes import DET_CLASSES
 
         super().__init__(class_names=class_names or DET_CLASSES, iou_thresholds=iou_thresholds,
-                         iou_type="axis_aligned")
+                         iou_type="axis_aligned", strict=True)

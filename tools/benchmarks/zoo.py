@@ -1,0 +1,409 @@
+"""Model-zoo results: train every row of a family for each seed, evaluate val and test, tabulate.
+
+    python tools/benchmark.py zoo [--families minkunet,sim2d] [--rows none,gha] [--seeds 0,1] [--jobs 2]
+                                  [--work-root work_dirs/zoo] [--collect] [--no-write]
+
+A run is one (family, row, seed): ``tools/train.py CONFIG --work-dir WORK_ROOT/<row id>_s<seed>
+--cfg-options seed=<seed> <row overrides> --resume`` in its own process with one torch thread (on a
+2-core machine two such jobs finish sooner than one with two threads; ``--jobs`` sets how many run at
+once), then the final checkpoint is evaluated on the val and test splits. A run whose final checkpoint
+exists is not retrained, and ``--resume`` continues one that was interrupted. ``--collect`` only
+evaluates and tabulates what is there (a run's evaluation is kept in its ``zoo_eval.json`` and reused
+while it is newer than the checkpoint).
+
+Every evaluated run rewrites its records in ``docs/results/zoo.json`` (one record per run, split and
+metric: config, overrides, seed, split, metric, value, iterations, wall seconds, parameters, commit),
+then each family's table is written where it belongs (``docs/model_zoo.md`` "Results", or
+``docs/benchmarks.md``) and its learning curves (training loss and validation metric against
+iteration) to ``docs/img/zoo_<family>.png``. Wall seconds are the training iterations' own time from
+``log.jsonl`` (validation excluded), so they do not depend on who launched the run.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import re
+import statistics
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional, Sequence, Tuple
+
+from benchmarks.common import REPO, machine_info
+
+from lidar3d.utils import strict_json
+
+RESULTS = os.path.join(REPO, "docs", "results", "zoo.json")
+IMG = os.path.join(REPO, "docs", "img")
+
+
+@dataclass
+class Row:
+    name: str                       # short id inside the family, e.g. 'gha'
+    config: str                     # path from the repository root
+    overrides: Tuple[str, ...] = ()
+    label: str = ""                 # what the table calls it
+
+    @property
+    def id(self) -> str:
+        return os.path.splitext(os.path.basename(self.config))[0] + (f"_{self.name}" if self.overrides else "")
+
+
+@dataclass
+class Family:
+    title: str
+    rows: List[Row]
+    metrics: Tuple[str, ...]         # the columns, the first one is the headline (and the curve)
+    seeds: Tuple[int, ...] = (0, 1)
+    doc: str = "model_zoo"           # 'model_zoo' (docs/model_zoo.md) or 'benchmarks' (docs/benchmarks.md)
+    scale: float = 1.0               # values are shown times this (100 for percent)
+    per_class_prefix: str = ""       # e.g. 'IoU/': a per-class table of these keys (val, mean over seeds)
+    notes: str = ""                  # what was reduced against the full configs, how to read the table
+    test_overrides: Tuple[str, ...] = field(default_factory=tuple)
+
+
+_MK = "configs/minkunet/minkunet14_simrooms_10cm_cpu"
+_CH = "model.channels=((16,16,32),(32,32,64),(64,64,128),(64,32))"
+FAMILIES: Dict[str, Family] = {
+    "minkunet": Family(
+        title="MinkUNet segmentation on SimRooms (attention variants)",
+        rows=[Row("none", f"{_MK}.py", label="MinkUNet14, no attention"),
+              Row("local", f"{_MK}_local.py", label="+ Local"),
+              Row("gha", f"{_MK}_gha.py", label="+ GHA"),
+              Row("bigbird", f"{_MK}_bigbird.py", label="+ BigBird"),
+              Row("5cm", "configs/minkunet/minkunet14_simrooms_5cm_cpu.py", label="MinkUNet14 at 5 cm, no attention")],
+        metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
+        notes="MinkUNet14 with about a quarter of the default widths (planes 16-32-64-128 | 128-64-48-48, "
+              "16-channel stem), 10 cm voxels (the 5 cm row: the thesis resolution), batch 4, 1500 "
+              "iterations of OneCycle (lr 1e-2) instead of 600 epochs; the attention block (L = 2, c = 64, "
+              "c_f = 128, 4 heads instead of L = 6, c = 256) sits after the decoder's 2x-stride stage as in "
+              "thesis 7.4.1. SimRooms val: 50 rooms, test: 100 rooms, 40k points each."),
+    "sim2d": Family(
+        title="2D laser: accuracy on Sim2DLaser",
+        rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
+              Row("t5", "configs/lidar2d/drow_t5_sim2d.py", (_CH,), "DROW, T = 5"),
+              Row("dram", "configs/lidar2d/dr_spaam_rt_sim2d.py", (_CH, "model.spatial_attention=False"),
+                  "DR-AM (no spatial attention)"),
+              Row("drspa", "configs/lidar2d/dr_spaam_rt_sim2d.py", (_CH, "model.auto_regressive=False"),
+                  "DR-SPA (no auto-regression)"),
+              Row("quarter", "configs/lidar2d/dr_spaam_rt_sim2d.py", (_CH,), "DR-SPAAM, quarter width"),
+              Row("rt", "configs/lidar2d/dr_spaam_rt_sim2d.py", (), "DR-SPAAM, half width (dr_spaam_rt)"),
+              Row("thesis", "configs/lidar2d/dr_spaam_sim2d.py", (), "DR-SPAAM, thesis width")],
+        metrics=("AP_0.3", "AP_0.5", "peak_F1_0.5", "EER_0.5"), seeds=(0, 1, 2), doc="benchmarks", scale=100.0,
+        notes="Sim2DLaser, DROW preset (450 beams); test split, first 200 samples; DistanceAP by the "
+              "reference definition of the DROW / DR-SPAAM evaluation. Every row uses the shared schedule of "
+              "configs/lidar2d/_base_/sim2d_schedule.py (Adam 1e-3 decayed to 1e-5 over 600 iterations of "
+              "batch 8, 800 training samples, 32-beam crops, dropout 0.1); the quarter width is channels "
+              "16-16-32, 32-32-64, 64-64-128, 64-32."),
+}
+
+
+def run_dir(root: str, row: Row, seed: int) -> str:
+    return os.path.join(root, f"{row.id}_s{seed}")
+
+
+def _config_in(work: str, row: Row) -> str:
+    return os.path.join(work, os.path.basename(row.config))
+
+
+def _read_log(work: str) -> List[dict]:
+    path = os.path.join(work, "log.jsonl")
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def _max_iters(work: str, row: Row) -> Optional[int]:
+    from lidar3d.config import Config
+
+    path = _config_in(work, row)
+    cfg = Config.fromfile(path if os.path.exists(path) else os.path.join(REPO, row.config))
+    if not os.path.exists(path):
+        cfg.merge_from_dotlist(list(row.overrides))
+    tc = cfg.get("train_cfg", {})
+    return int(tc["max_iters"]) if not tc.get("by_epoch", True) else None
+
+
+def finished(work: str, row: Row) -> bool:
+    n = _max_iters(work, row)
+    return n is not None and os.path.exists(os.path.join(work, f"iter_{n}.pth"))
+
+
+def train(row: Row, seed: int, work: str) -> None:
+    """Train (or resume) one run in a child process with one torch thread."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    cmd = [sys.executable, os.path.join(REPO, "tools", "train.py"), os.path.join(REPO, row.config),
+           "--work-dir", work, "--resume", "--cfg-options", f"seed={seed}", *row.overrides]
+    os.makedirs(work, exist_ok=True)
+    with open(os.path.join(work, "zoo_train.out"), "a") as out:
+        subprocess.run(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, check=True)
+
+
+def evaluate(family: Family, row: Row, seed: int, work: str) -> dict:
+    """Metrics of the final checkpoint on val and test, the parameter count, iterations and wall time."""
+    import torch
+    from lidar3d.config import Config
+    from lidar3d.engine import Runner
+    from lidar3d.engine.checkpoint import load_model_weights
+
+    torch.set_num_threads(1)
+    n = _max_iters(work, row)
+    ckpt = os.path.join(work, f"iter_{n}.pth")
+    cfg = Config.fromfile(_config_in(work, row))
+    cfg.merge_from_dotlist(list(family.test_overrides))
+    cfg.work_dir = os.path.join(work, "zoo_eval")
+    runner = Runner.from_cfg(cfg, device="cpu")
+    load_model_weights(runner.raw_model, ckpt, strict=True)
+    out = dict(val=runner._evaluate(runner.build_eval_dataloader(runner._val_loader_cfg, "val_dataloader"),
+                                    runner.build_evaluator(runner._val_evaluator_cfg, "val_evaluator")),
+               test=runner.test())
+    log = _read_log(work)
+    train_log = [r for r in log if r.get("mode") == "train"]
+    seconds, prev = 0.0, 0
+    for r in train_log:
+        seconds += r.get("time", 0.0) * (r["iter"] - prev)
+        prev = r["iter"]
+    out.update(params=sum(p.numel() for p in runner.raw_model.parameters()), iterations=n,
+               wall_seconds=seconds, checkpoint=os.path.relpath(ckpt, REPO))
+    with open(os.path.join(work, "zoo_eval.json"), "w") as f:
+        strict_json.dump(out, f, indent=1)
+    return out
+
+
+def _commit() -> str:
+    return machine_info().get("commit", "")
+
+
+def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict) -> List[dict]:
+    base = dict(family=family_name, row=row.name, config=row.config, overrides=list(row.overrides), seed=seed,
+                iterations=ev["iterations"], wall_seconds=round(ev["wall_seconds"], 1), params=ev["params"],
+                commit=_commit())
+    return [dict(base, split=split, metric=k, value=v) for split in ("val", "test")
+            for k, v in sorted(ev[split].items())]
+
+
+def _load_records() -> List[dict]:
+    if not os.path.exists(RESULTS):
+        return []
+    with open(RESULTS) as f:
+        return json.load(f)["records"]
+
+
+def _save_records(records: List[dict]) -> None:
+    os.makedirs(os.path.dirname(RESULTS), exist_ok=True)
+    records = sorted(records, key=lambda r: (r["family"], r["row"], r["seed"], r["split"], r["metric"]))
+    tmp = RESULTS + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(strict_json.dumps(dict(records=records), indent=0) + "\n")
+    os.replace(tmp, RESULTS)
+
+
+def _mean_std(values: Sequence[float]) -> str:
+    values = [v for v in values if v is not None and math.isfinite(v)]
+    if not values:
+        return ""
+    if len(values) == 1:
+        return f"{values[0]:.1f}"
+    return f"{statistics.mean(values):.1f} ± {statistics.stdev(values):.1f}"
+
+
+def family_table(name: str, family: Family, records: List[dict]) -> str:
+    """Markdown: one line per row with val and test mean ± sample std over seeds, and the seeds' values."""
+    head = ["model", "config", "seeds", "params (M)", "iterations", "train min"]
+    head += [f"val {m}" for m in family.metrics] + [f"test {m}" for m in family.metrics]
+    head += [f"test {family.metrics[0]} per seed"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for row in family.rows:
+        recs = [r for r in records if r["family"] == name and r["row"] == row.name]
+        seeds = sorted({r["seed"] for r in recs})
+        if not seeds:
+            continue
+        def vals(split, metric):
+            out = []
+            for s in seeds:
+                v = [r["value"] for r in recs if r["seed"] == s and r["split"] == split and r["metric"] == metric]
+                out.append(v[0] * family.scale if v and v[0] is not None else None)
+            return out
+        one = [r for r in recs if r["split"] == "test"][0]
+        wall = statistics.mean(r["wall_seconds"] for r in recs if r["split"] == "test" and r["metric"] == family.metrics[0])
+        cfg = f"`{os.path.basename(row.config)}`" + "".join(f" `{o}`" for o in row.overrides)
+        cells = [row.label or row.name, cfg, str(len(seeds)), f"{one['params'] / 1e6:.2f}", str(one["iterations"]),
+                 f"{wall / 60:.0f}"]
+        cells += [_mean_std(vals("val", m)) for m in family.metrics] + [_mean_std(vals("test", m)) for m in family.metrics]
+        cells += [", ".join("" if v is None else f"{v:.1f}" for v in vals("test", family.metrics[0]))]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def per_class_table(name: str, family: Family, records: List[dict], split: str = "test") -> str:
+    prefix = family.per_class_prefix
+    classes = sorted({r["metric"][len(prefix):] for r in records if r["family"] == name and r["metric"].startswith(prefix)},
+                     key=lambda c: [r["metric"] for r in records].index(prefix + c))
+    rows = [row for row in family.rows if any(r["row"] == row.name and r["family"] == name for r in records)]
+    if not classes or not rows:
+        return ""
+    lines = ["| class | " + " | ".join(row.label or row.name for row in rows) + " |", "|---|" + "---|" * len(rows)]
+    for c in classes:
+        cells = []
+        for row in rows:
+            v = [r["value"] for r in records if r["family"] == name and r["row"] == row.name and r["split"] == split
+                 and r["metric"] == prefix + c and r["value"] is not None]
+            cells.append(f"{statistics.mean(v) * family.scale:.1f}" if v else "-")
+        lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_curves(name: str, family: Family, root: str, seeds: Sequence[int]) -> Optional[str]:
+    """Training loss and validation headline metric against iteration, one colour per row."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(10, 4))
+    drawn = False
+    for i, row in enumerate(family.rows):
+        for s in seeds:
+            log = _read_log(run_dir(root, row, s))
+            train = [r for r in log if r.get("mode") == "train" and isinstance(r.get("loss"), (int, float))]
+            val = [r for r in log if r.get("mode") == "val" and isinstance(r.get(family.metrics[0]), (int, float))]
+            if not train:
+                continue
+            drawn = True
+            label = (row.label or row.name) if s == seeds[0] else None
+            ax_loss.plot([r["iter"] for r in train], [r["loss"] for r in train], color=f"C{i}", alpha=0.7, lw=1,
+                         label=label)
+            ax_val.plot([r["iter"] for r in val], [r[family.metrics[0]] * family.scale for r in val], "o-",
+                        color=f"C{i}", ms=3, lw=1, label=label)
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax_loss.set_yscale("log")
+    ax_loss.set_xlabel("iteration")
+    ax_loss.set_ylabel("training loss")
+    ax_val.set_xlabel("iteration")
+    ax_val.set_ylabel(f"val {family.metrics[0]}" + (" (%)" if family.scale == 100 else ""))
+    ax_val.legend(fontsize=7)
+    fig.suptitle(family.title + f" (seeds {', '.join(map(str, seeds))})", fontsize=9)
+    fig.tight_layout()
+    os.makedirs(IMG, exist_ok=True)
+    path = os.path.join(IMG, f"zoo_{name}.png")
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path
+
+
+def write_results(families: Dict[str, Family], records: List[dict], command: str, root: str) -> None:
+    from benchmarks.common import write_section
+
+    zoo_md = os.path.join(REPO, "docs", "model_zoo.md")
+    zoo_sections = []
+    for name, family in families.items():
+        if not any(r["family"] == name for r in records):
+            continue
+        seeds = sorted({r["seed"] for r in records if r["family"] == name})
+        img = plot_curves(name, family, root, seeds)
+        body = family.notes + "\n\n" + family_table(name, family, records)
+        body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
+                f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
+                f"iterations' own time per run (one torch thread, two runs at a time on the 2-core machine).\n"
+        if family.per_class_prefix:
+            body += f"\nPer-class {family.per_class_prefix.rstrip('/')} on test (mean over seeds):\n\n" + \
+                    per_class_table(name, family, records)
+        if img:
+            body += f"\n![{name} learning curves](img/{os.path.basename(img)})\n"
+        if family.doc == "benchmarks":
+            write_section(family.title, body, command)
+        else:
+            zoo_sections.append(f"### {family.title}\n\n{body}")
+    if zoo_sections:
+        with open(zoo_md) as f:
+            text = f.read()
+        info = machine_info()
+        results = ("## Results\n\n" f"Command: `{command}`  \nMachine: {info['cpu']}, {info['cores']} cores, "
+                   f"torch {info['torch']}, commit {info.get('commit', '')}, {time.strftime('%Y-%m-%d')}. "
+                   "Machine-readable: `docs/results/zoo.json`.\n\n" + "\n".join(zoo_sections))
+        pattern = re.compile(r"^## Results\n.*?(?=^## |\Z)", re.S | re.M)
+        text = pattern.sub(lambda m: results, text) if pattern.search(text) else text.rstrip() + "\n\n" + results
+        with open(zoo_md, "w") as f:
+            f.write(text.rstrip() + "\n")
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--families", default=",".join(FAMILIES), help=f"comma list of {sorted(FAMILIES)}")
+    parser.add_argument("--rows", default="", help="comma list of row names (default: every row)")
+    parser.add_argument("--seeds", default="", help="comma list (default: the family's seeds)")
+    parser.add_argument("--jobs", type=int, default=2, help="runs trained at once (one torch thread each)")
+    parser.add_argument("--work-root", default="work_dirs/zoo")
+    parser.add_argument("--collect", action="store_true", help="do not train: evaluate and tabulate finished runs")
+    parser.add_argument("--eval-one", nargs=3, metavar=("FAMILY", "ROW", "SEED"), help=argparse.SUPPRESS)
+
+
+def _evaluate_in_child(name: str, row: Row, seed: int, root: str) -> dict:
+    """Evaluate in a fresh one-thread process (a Runner seeds the global RNGs; runs evaluate in parallel)."""
+    work = run_dir(root, row, seed)
+    done = os.path.join(work, "zoo_eval.json")
+    ckpt = os.path.join(work, f"iter_{_max_iters(work, row)}.pth")
+    if os.path.exists(done) and os.path.getmtime(done) > os.path.getmtime(ckpt):
+        with open(done) as f:
+            return json.load(f)
+    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    cmd = [sys.executable, os.path.join(REPO, "tools", "benchmark.py"), "zoo", "--threads", "1",
+           "--work-root", root, "--eval-one", name, row.name, str(seed)]
+    with open(os.path.join(work, "zoo_eval.out"), "w") as out:
+        subprocess.run(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, check=True)
+    with open(os.path.join(work, "zoo_eval.json")) as f:
+        return json.load(f)
+
+
+def _select(args) -> List[Tuple[str, Family, Row, int]]:
+    names = [n for n in args.families.split(",") if n]
+    unknown = [n for n in names if n not in FAMILIES]
+    if unknown:
+        raise SystemExit(f"zoo: unknown families {unknown}; known: {sorted(FAMILIES)}")
+    rows = set(r for r in args.rows.split(",") if r)
+    out = []
+    for n in names:
+        fam = FAMILIES[n]
+        seeds = [int(s) for s in args.seeds.split(",") if s] or list(fam.seeds)
+        for row in fam.rows:
+            if not rows or row.name in rows:
+                out.extend((n, fam, row, s) for s in seeds)
+    return out
+
+
+def run(args) -> dict:
+    root = os.path.join(REPO, args.work_root) if not os.path.isabs(args.work_root) else args.work_root
+    if args.eval_one:
+        name, row_name, seed = args.eval_one
+        fam = FAMILIES[name]
+        row = [r for r in fam.rows if r.name == row_name][0]
+        return evaluate(fam, row, int(seed), run_dir(root, row, int(seed)))
+    todo = _select(args)
+
+    def one(item):
+        name, fam, row, seed = item
+        work = run_dir(root, row, seed)
+        if not args.collect and not finished(work, row):
+            train(row, seed, work)
+        if not finished(work, row):
+            return item, None
+        return item, _evaluate_in_child(name, row, seed, root)
+
+    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+        done = list(pool.map(one, todo))
+    records = _load_records()
+    for (name, fam, row, seed), ev in done:
+        if ev is None:
+            continue
+        records = [r for r in records if not (r["family"] == name and r["row"] == row.name and r["seed"] == seed)]
+        records += records_for(name, fam, row, seed, ev)
+    if not args.no_write:
+        _save_records(records)
+        cmd = "python tools/benchmark.py zoo " + " ".join(a for a in sys.argv[2:] if a != "--no-write")
+        write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, cmd.strip(), root)
+    return {f"{n}/{row.name}/s{s}": (ev or {}).get("test", "not finished") for (n, _, row, s), ev in done}
