@@ -2,7 +2,8 @@
 
 * AP_box: 3D IoU > 0.3 (the JRDB threshold); AP_BEV: BEV rotated IoU > 0.3; AP_centroid: xy centre
   distance < 0.5 m. Each GT matches at most one detection (greedy by score, best unmatched GT).
-* Settings: ``default`` counts GT boxes with >= 10 3D points (``meta['gt_num_points']``),
+* Settings: ``default`` counts GT boxes with >= 10 3D points (``meta['gt_num_points']``, or the
+  synthetic world's ``meta['num_lidar_points']``; every box counts when neither is given),
   ``2d_visible`` GT boxes with >= 5 2D-laser points within 0.5 m of the centre
   (``meta['gt_num_laser_points']``). Other GT boxes are ignored: a detection matched to one is
   neither a true nor a false positive.
@@ -103,7 +104,8 @@ class JRDBMetric(BaseMetric):
                 det = get_field(pred, CENTER_KEYS).astype(np.float64).reshape(-1, 2)
             else:
                 det = boxes.astype(np.float64).reshape(-1, 7) if boxes.size else np.zeros((0, 7))
-            n3d = np.asarray(meta.get("gt_num_points", np.full(len(gt), np.iinfo(np.int64).max)), dtype=np.int64)
+            n3d = meta.get("gt_num_points", meta.get("num_lidar_points"))   # JRDB labels / the synthetic world
+            n3d = np.asarray(np.full(len(gt), np.iinfo(np.int64).max) if n3d is None else n3d, dtype=np.int64)
             n2d = np.asarray(meta.get("gt_num_laser_points", np.full(len(gt), -1)), dtype=np.int64)
             self.results.append(dict(det=det, scores=get_field(pred, SCORE_KEYS, what="scores").astype(np.float64)
                                      .reshape(-1), gt=gt, n3d=n3d, n2d=n2d,
