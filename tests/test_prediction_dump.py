@@ -109,7 +109,8 @@ def test_nuscenes_results_load_with_the_devkit_and_read_back(tmp_path):
 
     classes = ["car", "pedestrian", "bicycle"]
     lidar2global = pose_matrix([410.0, 1180.0, 1.8], [0.9238795, 0.0, 0.0, 0.3826834])
-    boxes = np.array([[5.0, -2.0, -1.0, 4.5, 1.9, 1.6, 0.2, 3.0, 0.5], [12.0, 4.0, -0.9, 0.7, 0.6, 1.8, -1.0, 0.0, 0.0]])
+    boxes = np.array([[5.0, -2.0, -1.0, 4.5, 1.9, 1.6, 0.2, 3.0, 0.5],
+                      [12.0, 4.0, -0.9, 0.7, 0.6, 1.8, -1.0, 0.0, 0.0]])
     dump = PredictionDump(str(tmp_path), classes=classes)
     metas = [dict(dataset="nuscenes", sample_token="tok_a", lidar2global=lidar2global),
              dict(dataset="nuscenes", sample_token="tok_b", lidar2global=lidar2global)]
@@ -130,8 +131,8 @@ def test_nuscenes_results_load_with_the_devkit_and_read_back(tmp_path):
 def test_laser_segmentation_and_box_predictions_go_to_their_folders(tmp_path):
     dump = PredictionDump(str(tmp_path), classes=["pedestrian"])
     det = dict(centers=np.array([[1.0, 2.0], [3.5, -1.25]], np.float32), scores=np.array([0.7, 0.2], np.float32))
-    jrdb = dict(dataset="jrdb", sequence="bytes-cafe-2019-02-07_0", frame=123, frame_id="bytes-cafe-2019-02-07_0/000123",
-                gt_num_laser_points=np.array([12, 3]))
+    jrdb = dict(dataset="jrdb", sequence="bytes-cafe-2019-02-07_0", frame=123,
+                frame_id="bytes-cafe-2019-02-07_0/000123", gt_num_laser_points=np.array([12, 3]))
     dump.process([det], dict(meta=[jrdb], gt_centers=[np.array([[1.1, 2.0], [8.0, 8.0]], np.float32)]))
     back = read_dumped_prediction(str(tmp_path), jrdb)
     np.testing.assert_array_equal(back["centers"], det["centers"])
@@ -139,13 +140,15 @@ def test_laser_segmentation_and_box_predictions_go_to_their_folders(tmp_path):
     gt = read_laser2d_results(tmp_path / "groundtruth" / "bytes-cafe-2019-02-07_0" / "000123.txt")
     assert gt["occluded"].tolist() == [0, 1]                      # 3 laser points: not visible
     sim2d = dict(dataset="Sim2DLaser", seq_id=3, frame_id=17, visible=np.zeros(0, bool))
-    dump.process([dict(centers=np.zeros((0, 2)), scores=np.zeros(0))], dict(meta=[sim2d], gt_centers=[np.zeros((0, 2))]))
+    dump.process([dict(centers=np.zeros((0, 2)), scores=np.zeros(0))],
+                 dict(meta=[sim2d], gt_centers=[np.zeros((0, 2))]))
     assert (tmp_path / "detections" / "0003" / "000017.txt").read_text() == ""
 
     seg = np.array([2, 0, 7, 19])
-    dump.process([dict(pts_semantic_mask=torch.from_numpy(seg))], dict(meta=[dict(dataset="scannet", frame_id="scene0011_00")]))
+    scene = dict(dataset="scannet", frame_id="scene0011_00")
+    dump.process([dict(pts_semantic_mask=torch.from_numpy(seg))], dict(meta=[scene]))
     assert (tmp_path / "scannet" / "scene0011_00.txt").read_text().split() == ["3", "1", "8", "39"]
-    np.testing.assert_array_equal(read_dumped_prediction(str(tmp_path), dict(frame_id="scene0011_00"))["pts_semantic_mask"], seg)
+    np.testing.assert_array_equal(read_dumped_prediction(str(tmp_path), scene)["pts_semantic_mask"], seg)
     rooms = dict(dataset="SimRooms", scene_id="sim_val_00004", frame_id=4)
     dump.process([dict(pts_semantic_mask=seg)], dict(meta=[rooms]))
     np.testing.assert_array_equal(read_label_file(tmp_path / "seg" / "sim_val_00004.txt"), seg)
@@ -168,7 +171,8 @@ def test_laser_segmentation_and_box_predictions_go_to_their_folders(tmp_path):
 
 
 def test_class_names_come_from_the_model_then_the_evaluator():
-    assert class_names_from_cfg(dict(model=dict(class_names=["a", "b"]), val_evaluator=dict(classes=["x"]))) == ["a", "b"]
+    cfg = dict(model=dict(class_names=["a", "b"]), val_evaluator=dict(classes=["x"]))
+    assert class_names_from_cfg(cfg) == ["a", "b"]
     assert class_names_from_cfg(dict(model=dict(), val_evaluator=dict(type="BoxAP", class_names=["x"]))) == ["x"]
     assert class_names_from_cfg(dict(model=dict(), val_evaluator=dict(type="DistanceAP"))) is None
 
@@ -197,7 +201,8 @@ def test_test_tool_dumps_drow_detections_and_prints_metrics(tmp_path, capsys):
 def test_test_tool_dumps_kitti_files_for_the_real_frame(shared_data, tmp_path):
     from lidar3d.datasets.kitti_label import read_kitti_label
 
-    cfg_path, ckpt = train_tiny(tiny_centerpoint_kitti(shared_data / "kitti", tmp_path / "work"), tmp_path, "kitti_tiny")
+    cfg = tiny_centerpoint_kitti(shared_data / "kitti", tmp_path / "work")
+    cfg_path, ckpt = train_tiny(cfg, tmp_path, "kitti_tiny")
     metrics = tool("test")([cfg_path, ckpt, "--device", "cpu", "--dump", str(tmp_path / "dump")])
     assert "kitti/mAP_3d_moderate_R40" in metrics
     assert os.listdir(tmp_path / "dump") == ["kitti"] and os.listdir(tmp_path / "dump" / "kitti") == ["000001.txt"]

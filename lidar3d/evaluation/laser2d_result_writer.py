@@ -47,7 +47,8 @@ def parse_laser2d_lines(text: str, path="<laser2d>") -> Dict[str, np.ndarray]:
         except ValueError:
             raise DataFormatError(path, f"non-numeric field in {line.strip()!r}", line=no) from None
     a = np.asarray(rows, dtype=np.float64).reshape(-1, 4)
-    return dict(centers=a[:, :2].astype(np.float32), scores=a[:, 2].astype(np.float32), occluded=a[:, 3].astype(np.int64))
+    return dict(centers=a[:, :2].astype(np.float32), scores=a[:, 2].astype(np.float32),
+                occluded=a[:, 3].astype(np.int64))
 
 
 def write_laser2d_results(path: str, centers, scores=None, occluded=None) -> str:
