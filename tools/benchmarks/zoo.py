@@ -82,6 +82,23 @@ FAMILIES: Dict[str, Family] = {
               "iterations of OneCycle (lr 1e-2) instead of 600 epochs; the attention block (L = 2, c = 64, "
               "c_f = 128, 4 heads instead of L = 6, c = 256) sits after the decoder's 2x-stride stage as in "
               "thesis 7.4.1. SimRooms val: 50 rooms, test: 100 rooms, 40k points each."),
+    "pointnet2": Family(
+        title="PointNet++ SSG segmentation on SimRooms",
+        rows=[Row("ssg", "configs/pointnet2/pointnet2_ssg_simrooms_seg_cpu.py", label="PointNet++ SSG, half width")],
+        metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
+        notes="PointNet++ SSG with half the widths of pointnet2_ssg_simroom_seg.py in every level, batch 4 of "
+              "8192-point rooms, 1500 iterations of cosine AdamW (lr 2e-3) instead of 200 epochs; val / test "
+              "rooms sampled to 8192 points as in training (not the 40k points of the MinkUNet rows)."),
+    "centerpoint_nus": Family(
+        title="CenterPoint on Sim3DLidar nuScenes-like (car / pedestrian / cyclist)",
+        rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu.py", label="CenterPoint"),
+              Row("gha", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_gha.py", label="CenterPoint + GHA")],
+        metrics=("AP_car@0.7", "AP_car@0.5", "AP_pedestrian@0.5", "AP_cyclist@0.5", "mAP_bev@0.5"), scale=100.0,
+        notes="BEV AP (BoxAP, VOC rule) on Sim3DLidar nuScenes-like val (100 frames) / test (200 frames) within "
+              "25.6 m. Against centerpoint_voxelnet_sim3d.py: +-25.6 m x [-3, 1] m (0.1 x 0.1 x 0.2 m voxels, BEV "
+              "stride 8), sparse encoder 16-32-64-64, SECOND 64 / 128 with one block per stage, FPN 64 + 64, "
+              "32-channel head convs, 300 cached training frames, batch 4, 1200 iterations of OneCycle AdamW; "
+              "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2)."),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
