@@ -32,7 +32,23 @@ def test_config_loads_and_builds(path):
         assert key in cfg, key
     name = path.stem
     m = cfg.model.to_dict()
-    if name.startswith("minkunet"):
+    if name.startswith("minkunet") and "_cpu" in name:
+        # the CPU zoo rows: the same backbone and schedule for every attention type, attention after the
+        # decoder's 2x-stride stage
+        assert m["voxel_size"] == (0.05 if "_5cm" in name else 0.1)
+        base = Config.fromfile(str(REPO / "configs" / "minkunet" / "minkunet14_simrooms_10cm_cpu.py"))
+        b = base.model.to_dict()
+        att = m["backbone"].pop("attention")
+        kind = name.rsplit("_", 1)[-1]
+        if kind in ("local", "gha", "bigbird"):
+            assert att["attention"]["type"] == {"local": "Local", "gha": "GHA", "bigbird": "BigBird"}[kind]
+            assert m["backbone"]["attention_stride"] == 2
+        else:
+            assert att is None
+        b["backbone"].pop("attention"), b.pop("voxel_size"), m.pop("voxel_size")
+        assert b == m
+        assert cfg.optimizer.to_dict() == base.optimizer.to_dict() and cfg.train_cfg.to_dict() == base.train_cfg.to_dict()
+    elif name.startswith("minkunet"):
         assert m["voxel_size"] == (0.02 if "_2cm" in name else 0.05)
         att = m["backbone"]["attention"]
         if name.endswith(("_gha", "_local")):
