@@ -171,8 +171,8 @@ def evaluate(family: Family, row: Row, seed: int, work: str) -> dict:
     torch.set_num_threads(1)
     n = _max_iters(work, row)
     ckpt = os.path.join(work, f"iter_{n}.pth")
-    cfg = Config.fromfile(_config_in(work, row))
-    cfg.merge_from_dotlist(list(family.test_overrides))
+    cfg = Config.fromfile(os.path.join(REPO, row.config))   # as trained: the config, the seed, the overrides
+    cfg.merge_from_dotlist([f"seed={seed}", *row.overrides, *family.test_overrides])
     cfg.work_dir = os.path.join(work, "zoo_eval")
     runner = Runner.from_cfg(cfg, device="cpu")
     load_model_weights(runner.raw_model, ckpt, strict=True)
