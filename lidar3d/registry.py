@@ -85,6 +85,8 @@ OPTIMIZERS = Registry("optimizers")
 SCHEDULERS = Registry("schedulers")
 HOOKS = Registry("hooks")
 LOSSES = Registry("losses")
+_REGISTRIES = (MODELS, BACKBONES, NECKS, HEADS, ATTENTION, DATASETS, TRANSFORMS, METRICS, OPTIMIZERS, SCHEDULERS,
+               HOOKS, LOSSES)
 
 # Packages whose __init__ imports every module that registers a part.
 _PART_PACKAGES = (
@@ -112,6 +114,23 @@ def import_all_parts() -> None:
                 raise
 
 
+def constructor_params(type_name: str) -> Optional[list]:
+    """The keyword arguments that the part registered as ``type_name`` accepts, or None when it takes
+    ``**kwargs``, is not registered, or several registries hold that name (then the build checks)."""
+    import_all_parts()
+    parts = {id(p): p for r in _REGISTRIES for p in [r._parts.get(type_name)] if p is not None}
+    if len(parts) != 1:
+        return None
+    part = next(iter(parts.values()))
+    try:
+        params = inspect.signature(part).parameters
+    except (TypeError, ValueError):
+        return None
+    if any(p.kind == p.VAR_KEYWORD for p in params.values()):
+        return None
+    return [name for name in params if name != "self"]
+
+
 def build(cfg: Optional[dict], registry: Registry, **default_args) -> Any:
     """Build the part ``cfg['type']`` from ``registry`` with the other keys as keyword arguments.
 
@@ -125,6 +144,8 @@ def build(cfg: Optional[dict], registry: Registry, **default_args) -> Any:
         raise TypeError(f"a config for registry '{registry.name}' must be a dict with a 'type' key, got {cfg!r}")
     args = copy.deepcopy(dict(cfg))
     part = registry.get(args.pop("type"))
+    from .config_types import check_arguments
+    check_arguments(part, args, f"{registry.name}.{cfg['type']}")
     for k, v in default_args.items():
         args.setdefault(k, v)
     try:
@@ -138,8 +159,11 @@ def build(cfg: Optional[dict], registry: Registry, **default_args) -> Any:
                 if not any(p.kind == p.VAR_KEYWORD for p in params.values()):
                     unknown = [k for k in args if k not in params]
                     if unknown:
-                        raise TypeError(f"{registry.name}.{cfg['type']}: unknown config key(s) {unknown}; "
-                                        f"accepted: {[p for p in params if p != 'self']}") from err
+                        accepted = [p for p in params if p != 'self']
+                        close = {k: difflib.get_close_matches(k, accepted, n=2) for k in unknown}
+                        hint = "; ".join(f"did you mean {c} for '{k}'?" for k, c in close.items() if c)
+                        raise TypeError(f"{registry.name}.{cfg['type']}: unknown config key(s) {unknown}"
+                                        f"{'; ' + hint if hint else ''}; accepted: {accepted}") from err
             except ValueError:
                 pass
         raise TypeError(f"building {registry.name}.{cfg['type']} failed: {err}") from err

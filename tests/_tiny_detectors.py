@@ -54,6 +54,6 @@ def tiny_centerpoint_kitti(data_root, work_dir):
 def train_tiny(cfg, tmp_path, name):
     """Dump ``cfg`` to ``tmp_path/<name>.py``, train it on the CPU; returns (config path, checkpoint path)."""
     path = str(tmp_path / f"{name}.py")
-    Config(cfg).dump(path)
+    (cfg if isinstance(cfg, Config) else Config(cfg)).dump(path)   # a Config keeps its variables legal
     tool("train")([path, "--device", "cpu"])
     return path, os.path.join(cfg["work_dir"], "latest.pth")

@@ -181,7 +181,7 @@ def test_test_tool_dumps_drow_detections_and_prints_metrics(tmp_path, capsys):
     cfg = Config.fromfile(os.path.join(REPO, "configs/demo/drow_sim2d_tiny.py"))
     cfg.merge_from_dotlist(["train_cfg.max_epochs=1", "train_dataloader.dataset.num_samples=8",
                             "val_dataloader.dataset.num_samples=6", f"work_dir='{tmp_path / 'work'}'"])
-    cfg_path, ckpt = train_tiny(cfg.to_dict(), tmp_path, "drow_tiny")
+    cfg_path, ckpt = train_tiny(cfg, tmp_path, "drow_tiny")
     capsys.readouterr()
     metrics = tool("test")([cfg_path, ckpt, "--device", "cpu", "--dump", str(tmp_path / "dump")])
     printed = capsys.readouterr().out

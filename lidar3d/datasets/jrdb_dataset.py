@@ -111,10 +111,19 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
         info: Dict = dict(labels=None, labels_2d=None, detections_2d=None, laser_of=None, image_of=None)
         if self.labels_mode is True or (self.labels_mode == "auto" and os.path.isfile(label_path)):
             doc = read_json(label_path)
-            if "labels" not in doc:
+            if not isinstance(doc, dict) or "labels" not in doc:
                 raise DataFormatError(label_path, "no top-level 'labels'")
+            if not isinstance(doc["labels"], dict):
+                raise DataFormatError(label_path, f"'labels' must map frame file names ('000000.pcd') to box "
+                                                  f"lists, got a {type(doc['labels']).__name__}")
             info["labels"], info["labels_path"] = doc["labels"], label_path
-            frames = sorted(int(os.path.splitext(k)[0]) for k in doc["labels"])
+            frames = []
+            for k in doc["labels"]:
+                stem = os.path.splitext(str(k))[0]
+                if not stem.isdigit():
+                    raise DataFormatError(label_path, f"'labels' key {k!r} is not a frame file name like '000000.pcd'")
+                frames.append(int(stem))
+            frames.sort()
         else:
             files = glob.glob(os.path.join(self._seq_dir("pointclouds/upper_velodyne", seq), "*.pcd"))
             frames = sorted(int(os.path.splitext(os.path.basename(f))[0]) for f in files)

@@ -64,6 +64,14 @@ class KittiDataset(SkipBadFrames, BaseDataset):
                  skip_bad: bool = False, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         if classes is not None:
+            from .kitti_label import KITTI_TYPES
+
+            unknown = [c for c in classes if c not in KITTI_TYPES or c == "DontCare"]
+            if unknown:
+                import difflib
+                hints = {c: difflib.get_close_matches(c, KITTI_TYPES, n=1) for c in unknown}
+                raise ValueError(f"KittiDataset: unknown class(es) {unknown} (closest: {hints}); KITTI object "
+                                 f"types are {[t for t in KITTI_TYPES if t != 'DontCare']}")
             self.CLASSES = tuple(classes)
         if missing not in ("error", "skip"):
             raise ValueError(f"KittiDataset: missing must be 'error' or 'skip', got {missing!r}")

@@ -8,8 +8,10 @@
 Top-level config keys read here (see ``docs/config.md``): ``model, train_dataloader,
 val_dataloader, test_dataloader, val_evaluator, test_evaluator, optimizer, scheduler, train_cfg,
 grad_clip, amp, nan_policy, default_hooks, custom_hooks, seed, deterministic, work_dir, load_from,
-resume, custom_imports, find_unused_parameters, sync_bn``. Any other top-level key is a plain config
-variable (``class_names``, ``train_pipeline``, ...) and is ignored by the runner.
+resume, custom_imports, find_unused_parameters, sync_bn, device`` (``RUNNER_TYPES``: each value is
+checked against its type). Any other top-level key of a config file must be a plain variable that the
+file uses (``class_names``, ``train_pipeline``, ...) or start with ``_``; anything else is an error
+naming the file and line (``Config.check_top_level``).
 
 Under ``torchrun`` the model is wrapped in DistributedDataParallel, each rank reads its share of
 every epoch (:class:`~lidar3d.engine.sampler.TrainSampler`), only rank 0 writes, and evaluation
@@ -22,17 +24,18 @@ import importlib
 import os
 import time
 import warnings
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Tuple, Union
 
 import torch
 from torch import nn
 from torch.utils.data import DataLoader
 
 from ..config import Config, ConfigError, check_keys
+from ..config_types import check_keys_types
 from ..datasets.collate import collate, move_to
 from ..registry import DATASETS, HOOKS, METRICS, MODELS, build
 from . import dist
-from .checkpoint import find_latest, load_checkpoint, load_model_weights, plain
+from .checkpoint import find_latest, load_checkpoint, load_model_weights, plain, remove_stale_temporaries
 from .hooks import CheckpointHook, EvalHook, Hook, LoggerHook, LRSchedulerHook
 from .optimizers import build_optimizer
 from .sampler import EvalSampler, TrainSampler
@@ -40,9 +43,21 @@ from .schedulers import ParamScheduler
 from .seeded_dataset import SeededDataset
 from .seeding import get_rng_state, set_random_seed, set_rng_state
 
-DATALOADER_KEYS = ["batch_size", "num_workers", "shuffle", "dataset", "drop_last", "pin_memory",
-                   "persistent_workers", "prefetch_factor"]
-TRAIN_CFG_KEYS = ["by_epoch", "max_epochs", "max_iters", "val_interval"]
+DATALOADER_TYPES = dict(batch_size=int, num_workers=int, shuffle=bool, dataset=Any, drop_last=bool,
+                        pin_memory=bool, persistent_workers=bool, prefetch_factor=Optional[int])
+DATALOADER_KEYS = list(DATALOADER_TYPES)
+TRAIN_CFG_TYPES = dict(by_epoch=bool, max_epochs=int, max_iters=int, val_interval=int)
+TRAIN_CFG_KEYS = list(TRAIN_CFG_TYPES)
+#: every top-level key the runner reads, with the type it needs (``Any``: checked where it is built)
+RUNNER_TYPES = dict(model=dict, train_dataloader=Optional[dict], val_dataloader=Optional[dict],
+                    test_dataloader=Optional[dict], val_evaluator=Optional[Union[dict, list]],
+                    test_evaluator=Optional[Union[dict, list]], optimizer=Optional[dict],
+                    scheduler=Optional[Union[dict, list]], train_cfg=Optional[dict], grad_clip=Optional[dict],
+                    amp=bool, nan_policy=str, default_hooks=Optional[dict], custom_hooks=Optional[list],
+                    seed=Optional[int], deterministic=bool, work_dir=Optional[str], load_from=Optional[str],
+                    resume=Union[bool, str], custom_imports=Optional[dict], find_unused_parameters=bool,
+                    sync_bn=bool, device=Optional[str])
+RUNNER_KEYS = list(RUNNER_TYPES)
 NAN_POLICIES = ("raise", "skip")
 
 
@@ -122,6 +137,7 @@ class Runner:
         self._optimizer_cfg, self._scheduler_cfg = optimizer, scheduler
         self.train_cfg = dict(train_cfg or {})
         check_keys(self.train_cfg, TRAIN_CFG_KEYS, "train_cfg")
+        check_keys_types(self.train_cfg, TRAIN_CFG_TYPES, "train_cfg")
         self.by_epoch = bool(self.train_cfg.get("by_epoch", True))
         self.load_from, self.resume_from = load_from, resume
 
@@ -147,9 +163,14 @@ class Runner:
         """Build a runner from a :class:`Config` (or plain dict) following the top-level schema."""
         if not isinstance(cfg, Config):
             cfg = Config(copy.deepcopy(dict(cfg)))
+        if cfg.filename:  # a config file: a top-level key nothing reads is a mistake (e.g. train_cgf)
+            cfg.check_top_level(RUNNER_KEYS, "the runner")
+        check_keys_types(cfg, RUNNER_TYPES, "")
         import_custom_modules(cfg.get("custom_imports"))
         if "model" not in cfg:
             raise ConfigError(f"{cfg.filename or 'config'}: no 'model' key")
+        if "type" not in cfg.model:
+            raise ConfigError(f"model = {cfg.model.to_dict()!r} has no 'type' (the registered model to build)")
         work_dir = cfg.get("work_dir") or os.path.join(
             "work_dirs", os.path.splitext(os.path.basename(cfg.filename))[0] if cfg.filename else "run")
         runner = cls(
@@ -209,6 +230,7 @@ class Runner:
     def _check_loader_cfg(self, cfg: dict, where: str) -> dict:
         cfg = dict(cfg)
         check_keys(cfg, DATALOADER_KEYS, where)
+        check_keys_types(cfg, DATALOADER_TYPES, where)
         return cfg
 
     def build_train_dataloader(self) -> DataLoader:
@@ -383,6 +405,9 @@ class Runner:
             self.ddp_model = None
         if dist.is_main_process():
             os.makedirs(self.work_dir, exist_ok=True)
+            stale = remove_stale_temporaries(self.work_dir)
+            if stale:
+                self.log(f"removed {stale} temporary checkpoint file(s) that an interrupted save left in {self.work_dir}")
             if isinstance(self.cfg, Config):
                 name = os.path.basename(self.cfg.filename) if self.cfg.filename else "config.py"
                 self.cfg.dump(os.path.join(self.work_dir, os.path.splitext(name)[0] + ".py"))
@@ -390,6 +415,13 @@ class Runner:
     def train(self) -> nn.Module:
         """Run the configured loop to the end; returns the trained model."""
         self._setup_training()
+        done = self.epoch >= self.max_epochs and not self.inner_iter if self.by_epoch else self.iter >= self.max_iters
+        if done:
+            where = (f"epoch {self.epoch} of {self.max_epochs}" if self.by_epoch
+                     else f"iteration {self.iter} of {self.max_iters}")
+            key = "train_cfg.max_epochs" if self.by_epoch else "train_cfg.max_iters"
+            self.log(f"the run in {self.work_dir} is already finished ({where}); nothing to train "
+                     f"(raise {key} to continue it)")
         self.training = True
         self.call_hook("before_run")
         self.model.train()

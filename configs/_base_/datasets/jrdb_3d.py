@@ -5,7 +5,6 @@
 # (>= 5 laser points within 0.5 m) settings, with distance and crowd bins.
 dataset_type = 'JRDBDataset'
 data_root = 'data/jrdb/'
-class_names = ['pedestrian']
 point_cloud_range = [-20.0, -20.0, -2.0, 20.0, 20.0, 4.0]
 train_pipeline = [
     dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.95, 1.05], seed=0),

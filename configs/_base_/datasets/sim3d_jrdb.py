@@ -3,7 +3,6 @@
 # noisy person detector. Persons only, as in JRDB. Frame: robot base, ground at z = -0.75.
 dataset_type = 'Sim3DLidar'
 class_names = ['pedestrian']
-point_cloud_range = [-30.0, -30.0, -1.0, 30.0, 30.0, 2.0]
 sim3d_common = dict(type=dataset_type, preset='jrdb', classes=class_names, seq_len=50, label_every=5,
                     num_scans=1, min_box_points=1, max_box_range=30.0)
 train_dataloader = dict(batch_size=2, num_workers=0, shuffle=True,

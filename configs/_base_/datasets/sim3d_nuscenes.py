@@ -2,7 +2,6 @@
 # moving cars, pedestrians on the sidewalks and cyclists. Frame: the LiDAR, ground at z = -1.84.
 dataset_type = 'Sim3DLidar'
 class_names = ['car', 'pedestrian', 'cyclist']
-point_cloud_range = [-51.2, -51.2, -5.0, 51.2, 51.2, 3.0]
 sim3d_common = dict(type=dataset_type, preset='nuscenes', classes=class_names, seq_len=50, label_every=5,
                     num_scans=1, min_box_points=1, max_box_range=50.0)
 train_dataloader = dict(batch_size=2, num_workers=0, shuffle=True,

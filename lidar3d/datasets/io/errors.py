@@ -27,13 +27,17 @@ def require_file(path) -> None:
 
 
 def check_finite_points(points, path) -> None:
-    """Raise when a point array has NaN/inf coordinates (names the first bad row, 0-based)."""
+    """Raise when a point array has NaN/inf in any column (coordinates, reflectance, ...): names the
+    first bad row (0-based) and column."""
     import numpy as np
 
-    bad = ~np.isfinite(points[:, :3]).all(axis=1)
+    bad = ~np.isfinite(points)
     if bad.any():
-        first = int(np.flatnonzero(bad)[0])
-        raise DataFormatError(path, f"{int(bad.sum())} point(s) with NaN/inf coordinates (first at point {first})")
+        rows = bad.any(axis=1)
+        first = int(np.flatnonzero(rows)[0])
+        col = int(np.flatnonzero(bad[first])[0])
+        what = ("x", "y", "z")[col] if col < 3 else f"column {col}"
+        raise DataFormatError(path, f"{int(rows.sum())} point(s) with NaN/inf values (first at point {first}, {what})")
 
 
 class SkipBadFrames:

@@ -6,6 +6,7 @@ from typing import Dict, Sequence
 
 import numpy as np
 
+from .ascii_table import ascii_table
 from .errors import DataFormatError, require_file
 from .lzf import lzf_compress_literal, lzf_decompress
 
@@ -41,10 +42,14 @@ def _parse_header(raw: bytes, path):
         if key not in _TYPES:
             raise DataFormatError(path, f"PCD field {name!r} has unsupported TYPE/SIZE {typ}/{size}")
         dtypes.append(_TYPES[key])
-    if "POINTS" in header:
-        num = int(header["POINTS"][0])
-    else:
-        num = int(header.get("WIDTH", ["0"])[0]) * int(header.get("HEIGHT", ["1"])[0])
+    try:
+        if "POINTS" in header:
+            num = int(header["POINTS"][0])
+        else:
+            num = int(header.get("WIDTH", ["0"])[0]) * int(header.get("HEIGHT", ["1"])[0])
+    except (ValueError, IndexError):
+        raise DataFormatError(path, f"PCD header POINTS / WIDTH / HEIGHT is not a number: "
+                                    f"{header.get('POINTS') or (header.get('WIDTH'), header.get('HEIGHT'))}") from None
     return fields, dtypes, counts, num, header["DATA"][0].lower(), offset
 
 
@@ -64,11 +69,9 @@ def read_pcd(path) -> Dict[str, np.ndarray]:
         text = body.decode("ascii", errors="replace").split("\n")
         rows = [ln.split() for ln in text if ln.strip()]
         width = sum(counts)
-        for i, r in enumerate(rows):
-            if len(r) != width:
-                raise DataFormatError(path, f"expected {width} values, got {len(r)}",
-                                      line=raw[:offset].count(b"\n") + i + 1)
-        table = np.array(rows, dtype=np.float64).reshape(-1, width)
+        table = ascii_table(rows, width, path, first_line=raw[:offset].count(b"\n") + 1)
+        if len(table) != num:
+            raise DataFormatError(path, f"the header declares {num} points, the file holds {len(table)}")
         col = 0
         for name, dt, c in zip(fields, dtypes, counts):
             v = table[:, col:col + c].astype(dt)

@@ -11,6 +11,7 @@ from typing import Dict, List, Tuple
 
 import numpy as np
 
+from .ascii_table import ascii_table
 from .errors import DataFormatError, require_file
 
 _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
@@ -72,13 +73,9 @@ def read_ply_vertices(path) -> Dict[str, np.ndarray]:
         skip = sum(c for n, c, _ in elements[:elements.index((name, count, props))])
         rows = [ln.split() for ln in text[skip:skip + count]]
         header_lines = raw[:offset].count(b"\n")
-        for i, r in enumerate(rows):
-            if len(r) != len(props):
-                raise DataFormatError(path, f"vertex has {len(r)} values, header declares {len(props)}",
-                                      line=header_lines + skip + i + 1)
         if len(rows) < count:
             raise DataFormatError(path, f"{count} vertices declared, {len(rows)} present")
-        table = np.array(rows, dtype=np.float64).reshape(count, len(props))
+        table = ascii_table(rows, len(props), path, first_line=header_lines + skip + 1)
         return {p[0]: table[:, i].astype(p[1]) for i, p in enumerate(props)}
     dt = np.dtype([(p[0], order + p[1]) for p in props])
     if len(raw) - offset < count * dt.itemsize:

@@ -94,7 +94,11 @@ class Detector:
         if self.angles is None:
             raise RuntimeError("Detector: call set_angles(...) (or pass scan_angles=) before the first scan")
         t0 = time.perf_counter()
-        scan = torch.as_tensor(np.asarray(ranges, dtype=np.float32), device=self.device).reshape(-1)
+        ranges = np.asarray(ranges, dtype=np.float32)
+        if ranges.ndim != 1:
+            raise ValueError(f"Detector: one scan is a 1-D array of ranges [P], got shape {tuple(ranges.shape)} "
+                             f"(call the detector once per scan, oldest first)")
+        scan = torch.as_tensor(ranges, device=self.device)
         if scan.numel() != self.angles.numel():
             raise ValueError(f"Detector: the scan has {scan.numel()} ranges but the angular grid has "
                              f"{self.angles.numel()} beams; call set_angles() for a different sensor")
