@@ -13,13 +13,6 @@ $(STAMP): setup.py requirements/dev.txt
 	$(VPY) -m pip install -q -r requirements/dev.txt
 	$(VPY) -m pip install -q --no-deps -e .
 	$(VPY) -m pip check
-	@# open3d needs libusb at import time; install it when we can, otherwise say what is missing.
-	@if ! $(VPY) -c "import open3d" >/dev/null 2>&1; then \
-	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null; then \
-	    (apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1 || (apt-get update -q >/dev/null 2>&1 && apt-get install -y -q libusb-1.0-0 >/dev/null 2>&1)) || true; \
-	  fi; \
-	  $(VPY) -c "import open3d" >/dev/null 2>&1 || echo "note: open3d does not import (install the Debian package libusb-1.0-0); open3d features and their tests are skipped"; \
-	fi
 	@touch $(STAMP)
 
 install: $(STAMP)

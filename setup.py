@@ -9,7 +9,6 @@ setup(
     python_requires=">=3.9",
     install_requires=["torch>=2.1", "numpy", "pyyaml", "scipy", "tqdm"],
     extras_require={
-        "open3d": ["open3d-cpu"],          # point-cloud I/O (.ply, .pcd) and 3D visualisation
         "nuscenes": ["nuscenes-devkit"],   # the official nuScenes detection metric (mAP, NDS)
         "export": ["onnx", "onnxruntime"],  # ONNX export and inference of deployable detectors
         "viz": ["matplotlib"],             # BEV / plot PNGs

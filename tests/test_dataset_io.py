@@ -77,7 +77,7 @@ def test_ply_round_trip_and_ascii(tmp_path):
         np.testing.assert_array_equal(back[k], v[k])
     text = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nend_header\n1 2\n3\n"
     open(tmp_path / "a.ply", "w").write(text)
-    with pytest.raises(DataFormatError, match=r"a\.ply:8: vertex has 1 values"):
+    with pytest.raises(DataFormatError, match=r"a\.ply:8: expected 2 values, got 1"):
         read_ply_vertices(tmp_path / "a.ply")
     raw = open(tmp_path / "m.ply", "rb").read()
     open(tmp_path / "t.ply", "wb").write(raw[:raw.find(b"end_header") + 20])

@@ -177,13 +177,14 @@ def test_resume_from_checkpoint_taken_at_the_last_batch_of_an_epoch(tmp_path):
 
 def test_optional_tensorboard_and_amp_on_cpu(tmp_path, capsys):
     """tensorboard=True writes event files when tensorboard is installed, else says so and trains on;
-    amp=True on a CPU says it is ignored and trains in float32."""
+    amp=True on a CPU uses bfloat16 only where it measures faster, and says which (never a GradScaler)."""
     cfg = toy_config(tmp_path, amp=True, train_cfg=dict(by_epoch=True, max_epochs=1),
                      default_hooks=dict(logger=dict(progress_bar=False, tensorboard=True)))
     runner = Runner.from_cfg(cfg, device="cpu")
     runner.train()
     out = capsys.readouterr().out
-    assert "amp=True is only used on CUDA" in out and runner.scaler is None
+    assert ("bfloat16 is not faster on this CPU" in out or "bfloat16 autocast on the CPU" in out)
+    assert runner.scaler is None
     try:
         import torch.utils.tensorboard  # noqa: F401
         assert os.listdir(os.path.join(tmp_path, "tensorboard"))

@@ -24,6 +24,7 @@ import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from lidar3d.utils.progress import track  # noqa: E402
 from lidar3d.utils import strict_json  # noqa: E402
 
 
@@ -50,7 +51,7 @@ def create_kitti(root, out, classes=("Car", "Pedestrian", "Cyclist")):
             continue
         ds = KittiDataset(root, split=split, missing="skip", classes=classes)
         frames = []
-        for i, fid in enumerate(ds.frame_ids):
+        for i, fid in enumerate(track(ds.frame_ids, f"kitti {split} infos")):
             calib, annos, shape = ds.load_annos(i)
             info = dict(frame_id=fid, image_shape=list(shape) if shape else None,
                         calib={k: v.tolist() for k, v in calib.items() if k in keep})
@@ -69,7 +70,7 @@ def create_nuscenes(root, out, version):
     splits = {"v1.0-mini": ("mini_train", "mini_val"), "v1.0-test": ("test",)}.get(version, ("train", "val"))
     for split in splits:
         ds = NuScenesDataset(root, version=version, split=split, load_sweeps=10)
-        infos = [ds.build_info(i) for i in range(len(ds))]
+        infos = [ds.build_info(i) for i in track(range(len(ds)), f"nuscenes {split} infos")]
         path = os.path.join(out, f"nuscenes_infos_{split}.json")
         _dump(dict(version=version, split=split, infos=infos), path)
         if split in ("train", "mini_train"):
@@ -87,7 +88,8 @@ def create_scannet(root, out):
             continue
         scenes = [s for s in read_scene_list(lst) if os.path.isdir(os.path.join(root, "scans", s))]
         print(f"{split}: {len(scenes)} scenes on disk")
-        entries = [write_preprocessed_scene(read_raw_scene(os.path.join(root, "scans", s), s), out, s) for s in scenes]
+        entries = [write_preprocessed_scene(read_raw_scene(os.path.join(root, "scans", s), s), out, s)
+                   for s in track(scenes, f"scannet {split} scenes")]
         if os.path.abspath(out) != os.path.abspath(root):
             with open(os.path.join(out, "meta_data", f"scannetv2_{split}.txt"), "w") as f:
                 f.write("\n".join(scenes) + "\n")

@@ -2,6 +2,7 @@
 """Evaluate a checkpoint on the test split (``test_dataloader``/``test_evaluator``, default: the val ones).
 
     python tools/test.py CONFIG CHECKPOINT [--cfg-options k=v ...] [--out metrics.json] [--device cpu]
+                         [--threads N] [--amp]
     python tools/test.py CONFIG CHECKPOINT --dump DIR          # also write every prediction into DIR
     torchrun --nproc_per_node=N tools/test.py CONFIG CHECKPOINT     # predictions gathered from all ranks
 
@@ -19,6 +20,9 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 from lidar3d.utils import strict_json  # noqa: E402
 
 
+from lidar3d.engine.launch import add_launch_arguments, apply_launch_arguments  # noqa: E402
+
+
 def parse_args(argv=None):
     p = argparse.ArgumentParser(description="Evaluate a lidar3d checkpoint.")
     p.add_argument("config", help="config file (.py or .yaml)")
@@ -28,6 +32,7 @@ def parse_args(argv=None):
     p.add_argument("--dump", metavar="DIR", help="also write every prediction in its benchmark's format into DIR")
     p.add_argument("--work-dir", help="work dir (default: cfg.work_dir or work_dirs/<config name>)")
     p.add_argument("--device", help="cuda, cuda:K or cpu (default: cuda when available)")
+    add_launch_arguments(p)
     return p.parse_args(argv)
 
 
@@ -52,6 +57,7 @@ def main(argv=None):
         cfg.work_dir = args.work_dir
     if args.dump:
         add_prediction_dump(cfg, args.dump)
+    apply_launch_arguments(args, cfg)
     runner = Runner.from_cfg(cfg, device=args.device)
     metrics = runner.test(args.checkpoint)
     if is_main_process():

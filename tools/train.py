@@ -2,8 +2,8 @@
 """Train a model from a config.
 
     python tools/train.py CONFIG [--work-dir DIR] [--cfg-options k=v ...] [--resume [CKPT]]
-                                 [--load-from CKPT] [--seed N] [--device cuda|cpu]
-    torchrun --nproc_per_node=N tools/train.py CONFIG ...      # DistributedDataParallel
+                                 [--load-from CKPT] [--seed N] [--device cuda|cpu] [--threads N] [--amp]
+    torchrun --nproc_per_node=N tools/train.py CONFIG --launcher pytorch ...   # DistributedDataParallel
 
 ``--resume`` alone continues from ``WORK_DIR/latest.pth`` (starting fresh if there is none);
 ``--resume PATH`` from that checkpoint. ``--load-from`` loads model weights only.
@@ -13,6 +13,9 @@ import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+
+
+from lidar3d.engine.launch import add_launch_arguments, apply_launch_arguments  # noqa: E402
 
 
 def parse_args(argv=None):
@@ -27,6 +30,7 @@ def parse_args(argv=None):
     p.add_argument("--seed", type=int, help="random seed (overrides cfg.seed)")
     p.add_argument("--deterministic", action="store_true", help="ask torch for deterministic kernels")
     p.add_argument("--device", help="cuda, cuda:K or cpu (default: cuda when available)")
+    add_launch_arguments(p)
     return p.parse_args(argv)
 
 
@@ -49,6 +53,7 @@ def main(argv=None):
         cfg.seed = args.seed
     if args.deterministic:
         cfg.deterministic = True
+    apply_launch_arguments(args, cfg)
     runner = Runner.from_cfg(cfg, device=args.device)
     runner.train()
     if runner.last_metrics:

@@ -38,6 +38,7 @@ from . import dist
 from .checkpoint import find_latest, load_checkpoint, load_model_weights, plain, remove_stale_temporaries
 from .hooks import CheckpointHook, EvalHook, Hook, LoggerHook, LRSchedulerHook
 from .optimizers import build_optimizer
+from ..utils.progress import track
 from .sampler import EvalSampler, TrainSampler
 from .schedulers import ParamScheduler
 from .seeded_dataset import SeededDataset
@@ -70,6 +71,21 @@ class _LossForward(nn.Module):
 
     def forward(self, batch):
         return self.model.loss(batch)
+
+
+def bf16_matmul_timing(n: int = 512, repeat: int = 5) -> Tuple[float, float]:
+    """Median seconds of an ``n^3`` matmul in float32 and under CPU bfloat16 autocast."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    out = []
+    for enabled in (False, True):
+        times = []
+        for _ in range(repeat + 1):
+            t0 = time.perf_counter()
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=enabled):
+                a @ b
+            times.append(time.perf_counter() - t0)
+        out.append(sorted(times[1:])[repeat // 2])
+    return out[0], out[1]
 
 
 def default_device() -> str:
@@ -120,9 +136,20 @@ class Runner:
             raise ConfigError(f"nan_policy must be one of {NAN_POLICIES}, got {nan_policy!r}")
         self.nan_policy = nan_policy
         self.grad_clip = dict(grad_clip) if grad_clip else None
-        self.amp = bool(amp) and self.device.type == "cuda"
-        if amp and not self.amp:
-            self.log("amp=True is only used on CUDA; training in float32 on " + str(self.device))
+        self.amp, self.amp_dtype = False, torch.float16
+        if amp and self.device.type == "cuda":
+            self.amp = True                                   # float16 autocast + GradScaler
+        elif amp and self.device.type == "cpu":
+            fp32_s, bf16_s = bf16_matmul_timing()
+            if bf16_s < fp32_s:
+                self.amp, self.amp_dtype = True, torch.bfloat16
+                self.log(f"amp: bfloat16 autocast on the CPU (a 512^3 matmul: {1e3 * bf16_s:.2f} ms against "
+                         f"{1e3 * fp32_s:.2f} ms in float32)")
+            else:
+                self.log(f"amp: bfloat16 is not faster on this CPU (a 512^3 matmul: {1e3 * bf16_s:.2f} ms against "
+                         f"{1e3 * fp32_s:.2f} ms in float32; no native bf16 units), so training stays float32")
+        elif amp:
+            self.log(f"amp=True has no effect on {self.device}; training in float32")
         self.find_unused_parameters = find_unused_parameters
         self.sync_bn = bool(sync_bn)
 
@@ -306,10 +333,16 @@ class Runner:
     def current_lr(self) -> float:
         return float(self.optimizer.param_groups[0]["lr"]) if self.optimizer is not None else 0.0
 
-    def log(self, msg: str) -> None:
-        if dist.is_main_process():
+    def log(self, msg: str, console: bool = True) -> None:
+        """Print ``msg`` (``console``) and append it, time-stamped, to ``work_dir/log.txt``."""
+        if not dist.is_main_process():
+            return
+        if console:
             from tqdm import tqdm
             tqdm.write(f"[lidar3d] {msg}")
+        if os.path.isdir(self.work_dir):
+            with open(os.path.join(self.work_dir, "log.txt"), "a") as f:
+                f.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {msg}\n")
 
     def call_hook(self, event: str, *args) -> None:
         for h in self.hooks:
@@ -385,7 +418,7 @@ class Runner:
         self.optimizer = build_optimizer(self._optimizer_cfg, self.model)
         self.param_scheduler = ParamScheduler(self.optimizer, self._scheduler_cfg, total_iters=self.max_iters,
                                               iters_per_epoch=self.iters_per_epoch, by_epoch=self.by_epoch)
-        if self.amp:
+        if self.amp and self.device.type == "cuda":
             self.scaler = torch.amp.GradScaler("cuda")
         if self.load_from:
             load_model_weights(self.raw_model, self.load_from, strict=False)
@@ -463,7 +496,7 @@ class Runner:
     def train_step(self, batch: Dict[str, Any]) -> Dict[str, float]:
         """Forward, loss check, backward, clip, step; returns the logged values as floats."""
         batch = move_to(batch, self.device)
-        with torch.autocast(device_type=self.device.type, dtype=torch.float16, enabled=self.amp):
+        with torch.autocast(device_type=self.device.type, dtype=self.amp_dtype, enabled=self.amp):
             losses = self.ddp_model(batch) if self.ddp_model is not None else self.model.loss(batch)
         total, terms = parse_losses(losses)
         names = list(terms)
@@ -497,14 +530,14 @@ class Runner:
         return log_vars
 
     # ------------------------------------------------------------------ evaluation
-    def _evaluate(self, loader: DataLoader, metrics: List[Any]) -> Dict[str, float]:
+    def _evaluate(self, loader: DataLoader, metrics: List[Any], desc: str = "eval") -> Dict[str, float]:
         was_training = self.model.training
         self.model.eval()
         for m in metrics:
             m.reset()
         with torch.no_grad():
-            for batch in loader:
-                with torch.autocast(device_type=self.device.type, dtype=torch.float16, enabled=self.amp):
+            for batch in track(loader, desc, enabled=dist.is_main_process()):
+                with torch.autocast(device_type=self.device.type, dtype=self.amp_dtype, enabled=self.amp):
                     preds = self.raw_model.predict(move_to(batch, self.device))
                 for m in metrics:
                     m.process(preds, batch)
@@ -523,7 +556,7 @@ class Runner:
             self._val_loader = self.build_eval_dataloader(self._val_loader_cfg, "val_dataloader")
         if self._val_evaluator is None:
             self._val_evaluator = self.build_evaluator(self._val_evaluator_cfg, "val_evaluator")
-        metrics = self._evaluate(self._val_loader, self._val_evaluator)
+        metrics = self._evaluate(self._val_loader, self._val_evaluator, "val")
         self.last_metrics = metrics
         self.call_hook("after_val", metrics)
         return metrics
@@ -534,7 +567,7 @@ class Runner:
             load_model_weights(self.raw_model, checkpoint, strict=True)
         loader = self.build_eval_dataloader(self._test_loader_cfg, "test_dataloader (or val_dataloader)")
         evaluator = self.build_evaluator(self._test_evaluator_cfg, "test_evaluator (or val_evaluator)")
-        return self._evaluate(loader, evaluator)
+        return self._evaluate(loader, evaluator, "test")
 
 
 def _maybe_dict(v: Any) -> Any:

@@ -9,6 +9,7 @@ import torch
 
 from ..io.bin_reader import write_points_bin
 from ...utils import strict_json
+from ...utils.progress import track
 
 
 def kitti_difficulty(annos: Dict, keep: np.ndarray) -> np.ndarray:
@@ -32,7 +33,7 @@ def create_gt_database(dataset, root: str, prefix: str) -> str:
     db_dir = os.path.join(root, f"{prefix}_gt_database")
     os.makedirs(db_dir, exist_ok=True)
     infos: Dict[str, List[dict]] = {c: [] for c in dataset.CLASSES}
-    for i in range(len(dataset)):
+    for i in track(range(len(dataset)), "GT database"):
         s = dataset.get_sample(i)
         boxes, labels, pts = s["gt_boxes"], s["gt_labels"], s["points"]
         if len(boxes) == 0:

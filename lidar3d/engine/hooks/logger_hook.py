@@ -1,4 +1,8 @@
-"""LoggerHook: a tqdm progress bar on the console and ``work_dir/log.jsonl``; optional TensorBoard.
+"""LoggerHook: progress on the console, ``work_dir/log.jsonl`` and ``work_dir/log.txt``; optional TensorBoard.
+
+The console shows a tqdm bar on a terminal and one plain line every 30 s when the output is redirected
+(:mod:`lidar3d.utils.progress`). ``log.txt`` gets the same records as readable lines, next to every
+message of the run (``Runner.log``).
 
 Every ``interval`` iterations one JSON object is appended to ``log.jsonl``:
 ``{"mode": "train", "epoch", "iter", "lr", <each loss term>, "time", "data_time"}`` where loss terms
@@ -16,6 +20,7 @@ from typing import Dict, Optional
 
 from ...registry import HOOKS
 from ..dist import is_main_process
+from ...utils.progress import Progress
 from .hook import Hook
 from ...utils import strict_json
 
@@ -46,15 +51,13 @@ class LoggerHook(Hook):
             except ImportError:
                 runner.log("tensorboard is not installed; LoggerHook(tensorboard=True) logs to log.jsonl only")
         if self.progress_bar and not runner.by_epoch:
-            from tqdm import tqdm
-            self._bar = tqdm(total=runner.max_iters, initial=runner.iter, desc="train", dynamic_ncols=True)
+            self._bar = Progress(runner.max_iters, "train", initial=runner.iter)
 
     def before_train_epoch(self, runner) -> None:
         self._tick = time.perf_counter()
         if is_main_process() and self.progress_bar and runner.by_epoch:
-            from tqdm import tqdm
-            self._bar = tqdm(total=runner.iters_per_epoch, initial=runner.inner_iter, dynamic_ncols=True,
-                             desc=f"epoch {runner.epoch + 1}/{runner.max_epochs}")
+            self._bar = Progress(runner.iters_per_epoch, f"epoch {runner.epoch + 1}/{runner.max_epochs}",
+                                 initial=runner.inner_iter)
 
     def before_train_iter(self, runner, batch_idx, batch) -> None:
         if self._tick is not None:  # time spent waiting for this batch
@@ -71,9 +74,7 @@ class LoggerHook(Hook):
         if not is_main_process():
             return
         if self._bar is not None:
-            self._bar.update(1)
-            shown = {k: f"{v:.4g}" for k, v in outputs.items() if k.startswith("loss")}
-            self._bar.set_postfix(shown, refresh=False)
+            self._bar.update(1, {k: f"{v:.4g}" for k, v in outputs.items() if k.startswith("loss")})
         if self.every_n_iters(runner, self.interval) or runner.iter == runner.max_iters:
             self._flush(runner)
         if runner.by_epoch and self._bar is not None and runner.inner_iter >= runner.iters_per_epoch:
@@ -90,6 +91,11 @@ class LoggerHook(Hook):
         self._sums.clear()
         self._count = 0
         self._write(record)
+        total = f"/{runner.max_iters}" if not runner.by_epoch else ""
+        terms = " ".join(f"{k}={v:.4g}" for k, v in record.items() if k not in ("mode", "epoch", "iter", "lr")
+                         and isinstance(v, float))
+        runner.log(f"train epoch {record['epoch']} iter {record['iter']}{total} lr={record['lr']:.3g} {terms}",
+                   console=False)
         if self._writer is not None:
             for k, v in record.items():
                 if k not in ("mode", "epoch", "iter") and isinstance(v, float) and math.isfinite(v):
