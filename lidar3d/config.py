@@ -297,6 +297,11 @@ class Config(ConfigDict):
             key, text = item.split("=", 1)
             parsed.append((key.strip(), parse_value(text.strip())))
         variables = self.variables()
+        for key, _ in parsed:
+            top = key.split(".")[0]
+            if top.startswith("_") and top in self and top not in variables and self._infos:
+                raise ConfigError(f"override '{key}': nothing in the config uses the private variable '{top}', "
+                                  f"so the override would change nothing")
         linked = [(k, v) for k, v in parsed if k.split(".")[0] in variables]
         if linked and self._infos:
             links = {n: list(v) for n, v in self.__dict__.get("_links", {}).items()}
