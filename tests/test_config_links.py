@@ -67,7 +67,7 @@ def test_alias_follows_its_source_and_a_derived_key_changes_alone(tmp_path):
 def test_an_override_that_reaches_nothing_is_an_error(tmp_path):
     path = tmp_path / "c.py"
     path.write_text("_unused = 3\n_used = 4\nmodel = dict(type='ToyMLP', hidden=_used)\n")
-    with pytest.raises(ConfigError, match=r"override '_unused=5': nothing in the config uses the private variable"):
+    with pytest.raises(ConfigError, match=r"override '_unused': nothing in the config uses the private variable"):
         Config.fromfile(str(path)).merge_from_dotlist(["_unused=5"])
     assert Config.fromfile(str(path)).merge_from_dotlist(["_used=5"]).model.hidden == 5
 
