@@ -28,9 +28,7 @@ import os
 import pprint
 from typing import Any, Dict, Iterable, List, Optional, Set, Tuple
 
-
-class ConfigError(Exception):
-    """A config file or override is wrong; the message names the file and/or key."""
+from .config_error import ConfigError
 
 
 class ConfigDict(dict):

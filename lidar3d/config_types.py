@@ -14,7 +14,7 @@ import types
 import typing
 from typing import Any, Dict, Optional
 
-from .config import ConfigError
+from .config_error import ConfigError
 
 _SEQUENCES = (list, tuple, collections.abc.Sequence, collections.abc.Iterable, collections.abc.Collection)
 _MAPPINGS = (dict, collections.abc.Mapping, collections.abc.MutableMapping)
