@@ -5,8 +5,9 @@ import numpy as np
 import pytest
 import torch
 
+from lidar3d.selfsup.cameras import project_points
 from lidar3d.selfsup.pseudo_labels import (PseudoLabelConfig, background_mask, generate_pseudo_labels,
-                                           label_rates, overlap_ratio, project_points,
+                                           label_rates, overlap_ratio,
                                            pseudo_label_targets, select_boxes)
 
 F_PX, W, H = 500.0, 1000, 600

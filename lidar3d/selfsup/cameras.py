@@ -16,7 +16,21 @@ from typing import Any, Dict, Tuple
 import numpy as np
 import torch
 
-from .pseudo_labels import project_points
+
+def project_points(xyz: torch.Tensor, K: torch.Tensor, T_cam_from_laser: torch.Tensor
+                   ) -> Tuple[torch.Tensor, torch.Tensor]:
+    """Pinhole projection. xyz [N, 3] m (laser frame), K [3, 3], T [4, 4] -> uv [N, 2] px, depth [N] m.
+
+    The camera frame is x right, y down, z forward (depth); points with depth <= 0 get uv = nan.
+    """
+    K = torch.as_tensor(K, dtype=xyz.dtype, device=xyz.device)
+    T = torch.as_tensor(T_cam_from_laser, dtype=xyz.dtype, device=xyz.device)
+    cam = xyz @ T[:3, :3].T + T[:3, 3]
+    depth = cam[:, 2]
+    pix = cam @ K.T
+    uv = pix[:, :2] / depth.clamp(min=1e-9)[:, None]
+    uv = torch.where((depth > 0)[:, None], uv, torch.full_like(uv, float("nan")))
+    return uv, depth
 
 
 class PinholeCamera:

@@ -4,7 +4,7 @@ Pipeline, all vectorised over boxes and points:
 
 1. :func:`select_boxes` keeps boxes with score > T_c, aspect ratio w/h < T_AR and overlap ratio
    (intersection / own area) with every other box < T_o.
-2. :func:`project_points` projects laser points into the image with the intrinsics ``K`` and the
+2. :func:`~lidar3d.selfsup.cameras.project_points` projects laser points into the image with the intrinsics ``K`` and the
    extrinsics ``T_cam_from_laser``.
 3. :func:`estimate_centers`: for each kept box, the points that land in its bottom half are split by
    a 2-means on range; the near cluster's mean starts a mean shift with a circular kernel (0.5 m)
@@ -18,6 +18,8 @@ from dataclasses import dataclass
 from typing import Optional, Tuple
 
 import torch
+
+from .cameras import PinholeCamera
 
 
 @dataclass
@@ -56,22 +58,6 @@ def select_boxes(boxes: torch.Tensor, scores: torch.Tensor, cfg: PseudoLabelConf
     w = boxes[:, 2] - boxes[:, 0]
     h = (boxes[:, 3] - boxes[:, 1]).clamp(min=1e-9)
     return (scores > cfg.score_thresh) & (w / h < cfg.max_aspect_ratio) & (overlap_ratio(boxes) < cfg.max_overlap)
-
-
-def project_points(xyz: torch.Tensor, K: torch.Tensor, T_cam_from_laser: torch.Tensor
-                   ) -> Tuple[torch.Tensor, torch.Tensor]:
-    """Pinhole projection. xyz [N, 3] m (laser frame), K [3, 3], T [4, 4] -> uv [N, 2] px, depth [N] m.
-
-    The camera frame is x right, y down, z forward (depth); points with depth <= 0 get uv = nan.
-    """
-    K = torch.as_tensor(K, dtype=xyz.dtype, device=xyz.device)
-    T = torch.as_tensor(T_cam_from_laser, dtype=xyz.dtype, device=xyz.device)
-    cam = xyz @ T[:3, :3].T + T[:3, 3]
-    depth = cam[:, 2]
-    pix = cam @ K.T
-    uv = pix[:, :2] / depth.clamp(min=1e-9)[:, None]
-    uv = torch.where((depth > 0)[:, None], uv, torch.full_like(uv, float("nan")))
-    return uv, depth
 
 
 def _in_boxes(uv: torch.Tensor, boxes: torch.Tensor, bottom_half: bool = False) -> torch.Tensor:
@@ -151,7 +137,6 @@ def generate_pseudo_labels(ranges: torch.Tensor, angles: torch.Tensor, boxes: to
     """Pseudo-labels for one scan seen by a pinhole camera. ``laser_height`` (m) lifts the scan plane
     when the extrinsics are given relative to the ground rather than to the laser. Non-finite ranges
     are no returns. Other cameras: :func:`pseudo_labels_with_camera`."""
-    from .cameras import PinholeCamera
     return pseudo_labels_with_camera(ranges, angles, boxes, scores, PinholeCamera(K, T_cam_from_laser, image_size),
                                      laser_height, cfg)
 
