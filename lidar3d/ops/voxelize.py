@@ -11,7 +11,7 @@ from typing import NamedTuple, Optional, Sequence
 
 import torch
 
-from ..sparse.coords import coord_keys, keys_to_coords
+from .voxel_keys import coord_keys, keys_to_coords
 from .scatter import scatter_max, scatter_mean
 
 

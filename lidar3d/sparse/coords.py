@@ -1,4 +1,5 @@
-"""Integer voxel coordinates packed into sortable int64 keys, and coordinate downsampling.
+"""Integer voxel coordinates: checks, kernel offsets and downsampling, on the packed keys of
+:mod:`lidar3d.ops.voxel_keys`.
 
 A key packs ``(batch, x, y, z)`` into one int64 (16 bits per field, xyz shifted by 2**15) so that
 sorting keys sorts voxels by batch, then x, then y, then z, and a fixed neighbour offset
@@ -11,12 +12,7 @@ from typing import Sequence, Tuple, Union
 
 import torch
 
-_FIELD = 1 << 16
-_SHIFT = 1 << 15
-#: Voxel coordinates must satisfy ``|x|, |y|, |z| <= COORD_LIMIT`` so that any kernel offset keeps a
-#: packed field in range (offsets are at most 2**15 - COORD_LIMIT - 1 voxels).
-COORD_LIMIT = (1 << 14) - 1
-MAX_BATCH = (1 << 15) - 1
+from ..ops.voxel_keys import COORD_LIMIT, MAX_BATCH, coord_keys, keys_to_coords, offset_key  # noqa: F401
 
 IntOr3 = Union[int, Sequence[int]]
 
@@ -46,31 +42,6 @@ def check_coords(coords: torch.Tensor) -> None:
     if min(lo[1:]) < -COORD_LIMIT or max(hi[1:]) > COORD_LIMIT:
         raise ValueError(f"voxel coordinates must lie in [-{COORD_LIMIT}, {COORD_LIMIT}], got "
                          f"min {lo[1:]} max {hi[1:]} (use a coarser voxel size or a smaller range)")
-
-
-def coord_keys(coords: torch.Tensor) -> torch.Tensor:
-    """Pack ``coords [N, 4]`` (batch, x, y, z) into int64 keys ``[N]`` ordered like (b, x, y, z)."""
-    c = coords.long()
-    keys = torch.add(c[:, 1], c[:, 0], alpha=_FIELD)          # Horner: ((b F + x) F + y) F + z + shifts
-    keys = torch.add(c[:, 2], keys, alpha=_FIELD)
-    keys = torch.add(c[:, 3], keys, alpha=_FIELD)
-    return keys.add_(_SHIFT * (_FIELD * _FIELD + _FIELD + 1))
-
-
-def keys_to_coords(keys: torch.Tensor) -> torch.Tensor:
-    """Inverse of :func:`coord_keys`: int64 keys ``[N]`` -> int32 coords ``[N, 4]``."""
-    z = keys % _FIELD - _SHIFT
-    rest = keys // _FIELD
-    y = rest % _FIELD - _SHIFT
-    rest = rest // _FIELD
-    x = rest % _FIELD - _SHIFT
-    b = rest // _FIELD
-    return torch.stack([b, x, y, z], 1).int()
-
-
-def offset_key(dx: int, dy: int, dz: int) -> int:
-    """The integer that moves a packed key by the voxel offset ``(dx, dy, dz)``."""
-    return (dx * _FIELD + dy) * _FIELD + dz
 
 
 def kernel_offsets(kernel_size: IntOr3, dilation: IntOr3 = 1, device=None) -> torch.Tensor:

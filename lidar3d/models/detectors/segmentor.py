@@ -122,7 +122,7 @@ class Segmentor(nn.Module):
             feats: float ``[V, in_channels]`` mean of the point columns in each voxel.
             point2voxel: int64 ``[N]`` row of ``coords`` holding each point.
         """
-        from ...sparse.coords import coord_keys, keys_to_coords
+        from ...ops.voxel_keys import coord_keys, keys_to_coords
 
         b = points[:, 0].long()
         xyz = points[:, 1:4]
