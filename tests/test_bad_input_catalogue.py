@@ -70,7 +70,8 @@ def test_jrdb_labels_of_the_wrong_shape_name_the_file(tmp_path, shared_data, lab
 
 
 def test_detector_refuses_a_2d_array():
-    from lidar3d.models.lidar2d import DROW, Detector
+    from lidar3d.apis import Detector
+    from lidar3d.models.lidar2d import DROW
 
     det = Detector(DROW(channels=((8,), (8,), (8,), (8, 8)), cutout=dict(num_points=8)).eval(),
                    scan_angles=np.linspace(-1.9, 1.9, 450))

@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from lidar3d.models.lidar2d import DROW, DRSPAAM, Detector
+from lidar3d.apis import Detector
+from lidar3d.models.lidar2d import DROW, DRSPAAM
 
 TINY = dict(channels=((8, 8), (8, 16), (16,)), fuse_after=2, cutout=dict(num_points=16), dropout=0.0)
 DROW_GRID = np.linspace(-math.radians(112.25), math.radians(112.25), 450).astype(np.float32)

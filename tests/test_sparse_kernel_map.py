@@ -1,10 +1,15 @@
 """Neighbour tables and kernel maps vs a dictionary brute force; coordinate downsampling."""
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 
 from lidar3d.sparse import (SparseTensor, build_strided_map, build_submanifold_map, coord_keys, downsample_coords,
                             kernel_offsets, submanifold_table)
-from lidar3d.sparse.synthetic_scene import surface_voxels
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from benchmarks.surface_scene import surface_voxels  # noqa: E402  (the benchmarks' scene fixture)
 
 
 def _random_coords(n=400, batches=3, extent=9, seed=0):

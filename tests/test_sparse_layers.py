@@ -1,4 +1,7 @@
 """Every sparse layer on empty, single-voxel and partly empty batches; pooling, dense/BEV, map reuse."""
+import sys
+from pathlib import Path
+
 import pytest
 import torch
 from torch import nn
@@ -6,7 +9,9 @@ from torch import nn
 from lidar3d.sparse import (SparseAvgPool3d, SparseBatchNorm, SparseConv3d, SparseGlobalAvgPool,
                             SparseGlobalMaxPool, SparseInverseConv3d, SparseMaxPool3d, SparseReLU,
                             SparseSequential, SparseTensor, SparseUnpool3d, SubMConv3d, global_pool)
-from lidar3d.sparse.synthetic_scene import surface_voxels
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
+from benchmarks.surface_scene import surface_voxels  # noqa: E402  (the benchmarks' scene fixture)
 
 
 def _net(c=3):

@@ -2,7 +2,8 @@
 import numpy as np
 
 from lidar3d.datasets.collate import collate
-from lidar3d.datasets.synthetic import JumpDistanceDetector, Sim2DLaser
+from lidar3d.datasets.synthetic import Sim2DLaser
+from lidar3d.models.lidar2d import JumpDistanceDetector
 from lidar3d.datasets.synthetic.laser2d_presets import beam_angles
 from lidar3d.datasets.synthetic.raycast2d import cast_rays_2d
 from lidar3d.registry import MODELS, build

@@ -134,7 +134,7 @@ def main(argv=None):
     args = p.parse_args(argv)
 
     import torch
-    from lidar3d.models.lidar2d import Detector
+    from lidar3d.apis import Detector
     from lidar3d.models.lidar2d.tracklets import TrackletBuilder, plot_tracklets
 
     torch.set_num_threads(args.threads)

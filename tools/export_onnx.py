@@ -28,7 +28,7 @@ def main(argv=None):
 
     import torch
     from lidar3d.export.onnx_lidar2d import OnnxStreamer, export_lidar2d_onnx
-    from lidar3d.models.lidar2d import Detector
+    from lidar3d.apis import Detector
 
     ckpt = None if args.checkpoint.lower() == "none" else args.checkpoint
     model = Detector.from_config(args.config, ckpt, device="cpu").model

@@ -24,6 +24,7 @@ from torch import nn
 
 from lidar3d.registry import ATTENTION, build
 
+from .mechanism import AttentionMechanism
 from .tokens import Tokens
 
 
@@ -85,9 +86,9 @@ class AttentionBlock(nn.Module):
         self.channels = channels
         self.out_channels = self.in_channels
         self.attention = build(attention, ATTENTION)
-        if not hasattr(self.attention, "build_topology"):
+        if not isinstance(self.attention, AttentionMechanism):
             raise TypeError(f"AttentionBlock: attention type {attention.get('type')!r} is not an attention "
-                            "mechanism (it has no build_topology)")
+                            "mechanism (lidar3d.attention.mechanism.AttentionMechanism: build_topology, forward)")
         self.pos_embed = build(pos_embed if pos_embed is not None else dict(type="None"), ATTENTION,
                                channels=channels, num_heads=num_heads)
         self.layers = nn.ModuleList(AttentionLayer(channels, ffn_channels, num_heads, attn_dropout, ffn_dropout,

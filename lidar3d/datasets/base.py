@@ -1,4 +1,4 @@
-"""BaseDataset: a map-style dataset of sample dicts (DESIGN.md contract) with a transform pipeline."""
+"""BaseDataset: a map-style dataset of sample dicts (the sample contract of docs/architecture.md) with a transform pipeline."""
 from __future__ import annotations
 
 from typing import Any, Dict, List, Optional, Sequence

@@ -1,4 +1,4 @@
-"""Batch collation following DESIGN.md: points concatenated with a leading batch column.
+"""Batch collation (the batch contract of docs/architecture.md): points concatenated with a leading batch column.
 
 ``points [N_i, 3 + C]`` per sample becomes ``points [sum N_i, 4 + C]`` (batch, x, y, z, ...).
 Per-point arrays listed in ``POINTWISE_KEYS`` are concatenated in the same order. Arrays of the same

@@ -52,7 +52,7 @@ def read_laser_scan(path, num_beams: int = LASER_BEAMS) -> np.ndarray:
 
 @DATASETS.register()
 class JRDBDataset(SkipBadFrames, BaseDataset):
-    """JRDB frames as DESIGN.md samples (3D detection and/or 2D laser detection).
+    """JRDB frames as samples (docs/architecture.md) (3D detection and/or 2D laser detection).
 
     Args:
         data_root: folder holding ``train_dataset/`` (``test_dataset/``).

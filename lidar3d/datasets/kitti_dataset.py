@@ -42,7 +42,7 @@ def read_split_file(path) -> List[str]:
 
 @DATASETS.register()
 class KittiDataset(SkipBadFrames, BaseDataset):
-    """KITTI frames as DESIGN.md samples.
+    """KITTI frames as samples (the sample contract of docs/architecture.md).
 
     Args:
         data_root: folder with ``ImageSets/`` and ``training/`` (``testing/``).

@@ -43,7 +43,7 @@ def split_scene_names(split: str) -> List[str]:
 
 @DATASETS.register()
 class NuScenesDataset(SkipBadFrames, BaseDataset):
-    """nuScenes keyframes as DESIGN.md samples (``points [N, 5]``: x, y, z, intensity, time lag).
+    """nuScenes keyframes as samples (docs/architecture.md) (``points [N, 5]``: x, y, z, intensity, time lag).
 
     Args:
         data_root: folder holding ``v1.0-*/``, ``samples/`` and ``sweeps/``.

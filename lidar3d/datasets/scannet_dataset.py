@@ -43,7 +43,7 @@ def read_scene_list(path) -> List[str]:
 
 def scene_sample(points: np.ndarray, nyu40: np.ndarray, instance: np.ndarray, instance_nyu40: np.ndarray,
                  axis_align: np.ndarray, scene_id: str, normalize_color: bool) -> Dict:
-    """The DESIGN.md sample of one scene from its unaligned points and labels."""
+    """The sample (docs/architecture.md) of one scene from its unaligned points and labels."""
     pts = align_points(points, axis_align)
     if normalize_color:
         pts[:, 3:6] /= 255.0

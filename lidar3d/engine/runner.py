@@ -33,6 +33,7 @@ from torch.utils.data import DataLoader
 from ..config import Config, ConfigError, check_keys
 from ..config_types import check_keys_types
 from ..datasets.collate import collate, move_to
+from ..models.contract import Model
 from ..registry import DATASETS, HOOKS, METRICS, MODELS, build
 from . import dist
 from .checkpoint import find_latest, load_checkpoint, load_model_weights, plain, remove_stale_temporaries
@@ -154,9 +155,9 @@ class Runner:
         self.sync_bn = bool(sync_bn)
 
         self.model = model.to(self.device) if isinstance(model, nn.Module) else build(model, MODELS).to(self.device)
-        for name in ("loss", "predict"):
-            if not callable(getattr(self.model, name, None)):
-                warnings.warn(f"{type(self.model).__name__} has no {name}(batch) method (see the model contract)")
+        if not isinstance(self.model, Model):
+            warnings.warn(f"{type(self.model).__name__} lacks loss(batch) or predict(batch) "
+                          f"(the model contract, lidar3d.models.contract.Model)")
         self._train_loader_cfg, self._val_loader_cfg = train_dataloader, val_dataloader
         self._test_loader_cfg = test_dataloader or val_dataloader
         self._val_evaluator_cfg = val_evaluator

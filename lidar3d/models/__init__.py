@@ -2,4 +2,4 @@
 
 Importing this package imports every module that registers a part.
 """
-from . import backbones, necks, heads, detectors, losses, lidar2d  # noqa: F401
+from . import voxel_encoders, backbones, necks, heads, detectors, losses, lidar2d  # noqa: F401

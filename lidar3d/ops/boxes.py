@@ -1,6 +1,6 @@
 """3D box operations in pure torch: corners, points-in-boxes, rotated BEV / 3D IoU, GIoU, NMS, box coders.
 
-Box convention (DESIGN.md): ``(x, y, z, dx, dy, dz, yaw)`` in metres and radians; ``(x, y, z)`` is the
+Box convention (docs/architecture.md): ``(x, y, z, dx, dy, dz, yaw)`` in metres and radians; ``(x, y, z)`` is the
 gravity centre, ``(dx, dy, dz)`` the full extents along the box's own axes, ``yaw`` counter-clockwise
 about +z from +x. Extra trailing columns (e.g. velocity ``vx, vy``) are carried along and ignored.
 

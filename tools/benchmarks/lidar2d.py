@@ -46,13 +46,13 @@ def _scans(preset: str, n: int = 4):
 
 
 def _model(cfg_path: str, options, checkpoint=None):
-    from lidar3d.models.lidar2d import Detector
+    from lidar3d.apis import Detector
     return Detector.from_config(cfg_path, checkpoint, cfg_options=list(options), device="cpu").model.eval()
 
 
 def _time_variant(name, model, scans, angles, repeat, onnx: bool):
     from lidar3d.export.onnx_lidar2d import Lidar2DNetwork, export_lidar2d_onnx, make_session
-    from lidar3d.models.lidar2d import Detector
+    from lidar3d.apis import Detector
 
     idx = model.centre_index(angles)[None]
     scan = scans[0][None]

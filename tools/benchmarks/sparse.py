@@ -1,6 +1,6 @@
 """Sparse conv: SubMConv3d 3x3x3 (ours vs spconv 2.x when it imports), kernel maps, memory, map reuse.
 
-Voxels lie on surfaces (floor, walls and spheres of a room, ``lidar3d.sparse.synthetic_scene``),
+Voxels lie on surfaces (floor, walls and spheres of a room, ``tools/benchmarks/surface_scene.py``),
 sorted by (batch, x, y, z) like a voxeliser's output. Each case is timed with our layer and with
 spconv interleaved in the same process (the machine may be shared): ``--repeat`` rounds, each
 running a block of calls per library and case (one untimed, ``--block`` timed; see ``_bench_case``),
@@ -45,7 +45,7 @@ def _spconv():
 
 def _sorted_scene(n, device):
     from lidar3d.sparse import coord_keys
-    from lidar3d.sparse.synthetic_scene import surface_voxels
+    from benchmarks.surface_scene import surface_voxels
     coords = surface_voxels(n, batch_size=1, seed=0)
     return coords[torch.argsort(coord_keys(coords))].to(device)
 

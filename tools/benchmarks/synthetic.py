@@ -91,7 +91,8 @@ def _eval(model, samples, batch_size=32):
 
 def _quality(args):
     from lidar3d.config import Config
-    from lidar3d.datasets.synthetic import JumpDistanceDetector, Sim2DLaser
+    from lidar3d.datasets.synthetic import Sim2DLaser
+    from lidar3d.models.lidar2d import JumpDistanceDetector
     from lidar3d.registry import DATASETS, MODELS, build
 
     cfg = Config.fromfile(args.drow_config)

@@ -6,7 +6,7 @@ Scans are exact ray casts (:mod:`.raycast2d`) on the preset's beam grid plus sen
 (:mod:`.scan_noise`). A no-return beam (nothing within ``max_range`` or a dropout) reads
 ``no_return_value``, by default ``max_range`` (29.96 m, the DROW N/A value).
 
-Sample (DESIGN.md): ``scans [T, P]`` float32 (the current scan and T-1 earlier ones, oldest first,
+Sample (docs/architecture.md): ``scans [T, P]`` float32 (the current scan and T-1 earlier ones, oldest first,
 ``scan_stride`` steps apart), ``scan_angles [P]`` float32 radians (CCW, 0 = forward, +y left),
 ``gt_centers [M, 2]`` float32 person centres in the current scan's sensor frame (metres), and ``meta``
 with per-person ``visible`` (at least ``min_points`` returns within ``visible_radius`` of the centre,

@@ -25,7 +25,7 @@ def kitti_difficulty(annos: Dict, keep: np.ndarray) -> np.ndarray:
 def create_gt_database(dataset, root: str, prefix: str) -> str:
     """Write every labelled object's points (relative to its box centre) and the JSON index.
 
-    ``dataset`` yields DESIGN.md samples with ``points``, ``gt_boxes`` and ``gt_labels`` (no
+    ``dataset`` yields samples (docs/architecture.md) with ``points``, ``gt_boxes`` and ``gt_labels`` (no
     pipeline); KITTI samples also give difficulties from ``meta['annos']``. Returns the index path.
     """
     from ...ops.boxes import points_in_boxes

@@ -1,4 +1,4 @@
-"""Voxelised surface scenes for tests and benchmarks: occupancy like a LiDAR / ScanNet room.
+"""Voxelised surface scenes for the sparse benchmarks and tests: occupancy like a LiDAR / ScanNet room.
 
 A room of side ``L`` voxels: floor, four walls and random spheres, sampled densely enough that
 their surfaces are fully covered, then voxelised. ``L`` is chosen from the requested voxel count.

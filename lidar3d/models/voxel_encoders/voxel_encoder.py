@@ -17,11 +17,11 @@ from typing import Optional, Sequence
 import torch
 from torch import nn
 
-from ..ops.scatter import scatter_max, scatter_mean
-from ..ops.voxelize import voxelize
-from ..registry import BACKBONES
-from .modules import _batch_norm_features
-from .sparse_tensor import SparseTensor
+from ...ops.scatter import scatter_max, scatter_mean
+from ...ops.voxelize import voxelize
+from ...registry import BACKBONES
+from ...sparse.modules import _batch_norm_features
+from ...sparse.sparse_tensor import SparseTensor
 
 
 class _VoxelEncoderBase(nn.Module):

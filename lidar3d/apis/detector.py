@@ -21,7 +21,7 @@ from typing import Any, Dict, Optional, Tuple
 import numpy as np
 import torch
 
-from .cutout import sanitize_ranges
+from ..models.lidar2d.cutout import sanitize_ranges
 
 
 class Detector:
@@ -49,8 +49,8 @@ class Detector:
     @classmethod
     def from_config(cls, config, checkpoint: Optional[str] = None, cfg_options=None, **kwargs) -> "Detector":
         """Build the model named by a config file (or Config) and load ``checkpoint`` weights into it."""
-        from ...config import Config
-        from ...registry import MODELS, build
+        from ..config import Config
+        from ..registry import MODELS, build
 
         cfg = Config.fromfile(config) if isinstance(config, str) else config
         if cfg_options:
@@ -58,7 +58,7 @@ class Detector:
         model_cfg = cfg.model.to_dict() if hasattr(cfg.model, "to_dict") else dict(cfg.model)
         model = build(model_cfg, MODELS)
         if checkpoint:
-            from ...engine.checkpoint import load_model_weights
+            from ..engine.checkpoint import load_model_weights
             load_model_weights(model, checkpoint)
         return cls(model, **kwargs)
 
@@ -84,7 +84,7 @@ class Detector:
 
     def _onnx_runner(self):
         if self._runner is None:
-            from ...export.onnx_lidar2d import OnnxStreamer
+            from ..export.onnx_lidar2d import OnnxStreamer
             self._runner = OnnxStreamer(self.model, self._onnx_path)
         return self._runner
 
