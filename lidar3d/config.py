@@ -29,6 +29,9 @@ import pprint
 from typing import Any, Dict, Iterable, List, Optional, Set, Tuple
 
 from .config_error import ConfigError
+import yaml
+import traceback
+from .registry import constructor_params
 
 
 class ConfigDict(dict):
@@ -196,7 +199,6 @@ def _read_file(path: str, links: Optional[Dict[str, List[Tuple[str, Any]]]] = No
         try:
             exec(compile(tree, path, "exec"), ns)
         except Exception as err:  # NameError, ImportError, ... while running the file
-            import traceback
             lines = [f.lineno for f in traceback.extract_tb(err.__traceback__)
                      if os.path.abspath(f.filename) == os.path.abspath(path)]
             where = f", line {lines[-1]}" if lines else ""
@@ -204,7 +206,6 @@ def _read_file(path: str, links: Optional[Dict[str, List[Tuple[str, Any]]]] = No
         return {k: v for k, v in ns.items()
                 if not k.startswith("__") and not callable(v) and not isinstance(v, type(os))}, info
     if path.endswith((".yaml", ".yml")):
-        import yaml
         with open(path) as f:
             try:
                 data = yaml.safe_load(f)
@@ -394,7 +395,6 @@ class Config(ConfigDict):
 
 def _check_new_argument(key: str, type_name: Any, name: str) -> None:
     """An override adds ``name`` to a ``type=type_name`` dict: refuse it now if that part cannot take it."""
-    from .registry import constructor_params
 
     params = constructor_params(str(type_name))
     if params is not None and name not in params:

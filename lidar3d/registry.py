@@ -20,6 +20,7 @@ import difflib
 import importlib
 import inspect
 from typing import Any, Callable, Dict, Optional
+from .config_types import check_arguments
 
 
 class Registry:
@@ -144,7 +145,6 @@ def build(cfg: Optional[dict], registry: Registry, **default_args) -> Any:
         raise TypeError(f"a config for registry '{registry.name}' must be a dict with a 'type' key, got {cfg!r}")
     args = copy.deepcopy(dict(cfg))
     part = registry.get(args.pop("type"))
-    from .config_types import check_arguments
     check_arguments(part, args, f"{registry.name}.{cfg['type']}")
     for k, v in default_args.items():
         args.setdefault(k, v)

@@ -85,7 +85,7 @@ def test_eer_threshold_and_detected_by():
 
 
 def test_precise_bn_sets_exact_batch_statistics():
-    from lidar3d.study.precise_bn import precise_bn
+    from lidar3d.engine.precise_bn import precise_bn
 
     class Net(torch.nn.Module):
         def __init__(self):
@@ -95,9 +95,9 @@ def test_precise_bn_sets_exact_batch_statistics():
         def predict(self, batch):
             return self.bn(torch.as_tensor(batch["x"]).reshape(-1, 3))
 
-    net = Net()
+    net = Net().eval()
     xs = [dict(x=np.random.default_rng(i).normal(5.0, 2.0, (4, 3)).astype(np.float32)) for i in range(4)]
-    assert precise_bn(net, xs, batch_size=2) == 1 and not net.training
+    assert precise_bn(net, xs, batch_size=2) == 1 and not net.training      # the mode is restored
     mean = np.mean([x["x"] for x in xs], axis=(0, 1))
     assert np.allclose(net.bn.running_mean.numpy(), mean, atol=1e-5)
 

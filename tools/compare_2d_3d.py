@@ -85,12 +85,13 @@ def main(argv=None):
         n = min(int(bh.get("num_frames", 20)), len(src))
         bh = mean_box_height([src[i]["gt_boxes"] for i in range(n)])
     if cfg.get("precise_bn"):
-        from lidar3d.study.precise_bn import precise_bn
+        from lidar3d.engine.precise_bn import precise_bn
         pb = _plain(cfg["precise_bn"])
         src = build(dict(pb["dataset"]), DATASETS)
         calib = [src[i] for i in range(min(int(pb.get("num_frames", 20)), len(src)))]
         for model in (laser, lidar):
             precise_bn(model.to(device), calib, device=torch.device(device))
+            model.eval()
     n = len(dataset) if args.max_frames is None else min(args.max_frames, len(dataset))
     frames = collect_frames(dataset, laser, lidar, bh, indices=range(n), device=device, max_range=cfg.get("max_range"))
     add_fusion(frames, LateFusion(**_plain(cfg.get("fusion") or {})))

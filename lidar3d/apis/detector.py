@@ -22,6 +22,10 @@ import numpy as np
 import torch
 
 from ..models.lidar2d.cutout import sanitize_ranges
+from ..config import Config
+from ..registry import MODELS, build
+from ..engine.checkpoint import load_model_weights
+from ..export.onnx_lidar2d import OnnxStreamer
 
 
 class Detector:
@@ -49,8 +53,6 @@ class Detector:
     @classmethod
     def from_config(cls, config, checkpoint: Optional[str] = None, cfg_options=None, **kwargs) -> "Detector":
         """Build the model named by a config file (or Config) and load ``checkpoint`` weights into it."""
-        from ..config import Config
-        from ..registry import MODELS, build
 
         cfg = Config.fromfile(config) if isinstance(config, str) else config
         if cfg_options:
@@ -58,7 +60,6 @@ class Detector:
         model_cfg = cfg.model.to_dict() if hasattr(cfg.model, "to_dict") else dict(cfg.model)
         model = build(model_cfg, MODELS)
         if checkpoint:
-            from ..engine.checkpoint import load_model_weights
             load_model_weights(model, checkpoint)
         return cls(model, **kwargs)
 
@@ -84,7 +85,6 @@ class Detector:
 
     def _onnx_runner(self):
         if self._runner is None:
-            from ..export.onnx_lidar2d import OnnxStreamer
             self._runner = OnnxStreamer(self.model, self._onnx_path)
         return self._runner
 

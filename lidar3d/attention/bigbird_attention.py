@@ -27,6 +27,7 @@ from .canonical_order import canonical_order
 from .index_ops import transpose_table
 from .neighborhood_kernel import DEFAULT_CHUNK_ELEMENTS, neighborhood_attention
 from .partial_softmax import merge_partials, normalize_partial
+from lidar3d.sparse.sparse_tensor import SparseTensor
 
 
 class BigBirdTopology:
@@ -86,7 +87,6 @@ class BigBirdAttention(nn.Module):
 
     def _local(self, tokens) -> torch.Tensor:
         if tokens.is_voxel:
-            from lidar3d.sparse.sparse_tensor import SparseTensor
             st = getattr(tokens, "sparse", None)
             if st is None:
                 st = SparseTensor(tokens.pos.new_zeros((len(tokens), 1)), tokens.coords())

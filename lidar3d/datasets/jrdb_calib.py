@@ -15,6 +15,7 @@ from typing import Dict
 import numpy as np
 
 from .io.errors import DataFormatError, require_file
+import yaml
 
 LASER_YAW = np.pi / 120.0
 LASER_BEAMS = 1091
@@ -37,7 +38,6 @@ def dr_spaam_calibration() -> Dict[str, np.ndarray]:
 
 def read_lidars_yaml(path) -> Dict[str, np.ndarray]:
     """``upper2base`` and ``lower2base`` (= upper2ego @ lower2upper) from the toolkit's ``lidars.yaml``."""
-    import yaml
 
     require_file(path)
     with open(path) as f:

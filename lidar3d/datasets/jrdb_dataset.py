@@ -32,6 +32,7 @@ from .io.pcd_reader import pcd_points, read_pcd
 from .jrdb_calib import LASER_BEAMS, laser_angles, laser_to_base_xy, load_calibration, transform_points
 from .jrdb_labels import (nearest, parse_boxes_2d, parse_boxes_3d, read_frame_times, read_json, read_laser_times)
 from .jrdb_splits import SPLITS
+from ..utils import strict_json
 
 NO_RETURN = 29.99   # range given to non-finite laser readings (the DR-SPAAM cut-out padding value)
 
@@ -219,7 +220,6 @@ class JRDBDataset(SkipBadFrames, BaseDataset):
 def write_frame_association(subset_root: str, seq: str) -> str:
     """Write ``timestamps/<seq>/frames_pc_im_laser.json``: for each cloud frame the nearest camera frame
     and laser scan in time (the DR-SPAAM preprocessing output, read back by :class:`JRDBDataset`)."""
-    from ..utils import strict_json
 
     ts = os.path.join(subset_root, "timestamps", seq)
     pc = read_frame_times(os.path.join(ts, "frames_pc.json"))

@@ -25,6 +25,8 @@ from .io.bin_reader import read_points_bin
 from .io.errors import DataFormatError, SkipBadFrames, require_file
 from .kitti_calib import complete_calib, frustum_mask, png_size, read_kitti_calib
 from .kitti_label import camera_boxes_to_lidar, read_kitti_label
+from .kitti_label import KITTI_TYPES
+import difflib
 
 logger = logging.getLogger("lidar3d.datasets")
 
@@ -64,11 +66,9 @@ class KittiDataset(SkipBadFrames, BaseDataset):
                  skip_bad: bool = False, pipeline=None, test_mode: bool = False):
         super().__init__(pipeline=pipeline, test_mode=test_mode)
         if classes is not None:
-            from .kitti_label import KITTI_TYPES
 
             unknown = [c for c in classes if c not in KITTI_TYPES or c == "DontCare"]
             if unknown:
-                import difflib
                 hints = {c: difflib.get_close_matches(c, KITTI_TYPES, n=1) for c in unknown}
                 raise ValueError(f"KittiDataset: unknown class(es) {unknown} (closest: {hints}); KITTI object "
                                  f"types are {[t for t in KITTI_TYPES if t != 'DontCare']}")

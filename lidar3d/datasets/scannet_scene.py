@@ -20,6 +20,7 @@ import numpy as np
 from .io.errors import DataFormatError, require_file
 from .io.ply_reader import read_ply_vertices
 from .scannet_classes import DET_NYU40_IDS, map_nyu40
+from .io.bin_reader import write_points_bin
 
 
 def read_axis_alignment(path) -> np.ndarray:
@@ -138,7 +139,6 @@ def instance_boxes(xyz: np.ndarray, instance: np.ndarray, instance_nyu40: np.nda
 
 def write_preprocessed_scene(raw: Dict, out_root: str, scene_id: str) -> Dict:
     """Write one raw scene (from :func:`read_raw_scene`) in the preprocessed layout; returns its index entry."""
-    from .io.bin_reader import write_points_bin
 
     for sub in ("points", "semantic_mask", "instance_mask"):
         os.makedirs(os.path.join(out_root, sub), exist_ok=True)

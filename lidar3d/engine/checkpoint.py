@@ -22,6 +22,7 @@ from typing import Any, Dict, Optional
 
 import torch
 from torch import nn
+import warnings
 
 
 def plain(obj: Any) -> Any:
@@ -116,7 +117,6 @@ def load_model_weights(model: nn.Module, path_or_state: Any, strict: bool = True
         _check_same_model(model, state, ckpt, path_or_state)
     result = model.load_state_dict(state, strict=strict)
     if not strict and (result.missing_keys or result.unexpected_keys):
-        import warnings
         warnings.warn(f"load_from: missing keys {result.missing_keys}, unexpected keys {result.unexpected_keys}")
     return ckpt
 

@@ -14,6 +14,7 @@ from typing import Callable, Optional
 import torch
 
 from .dist import launched_by_torchrun
+import sys
 
 
 def add_launch_arguments(parser) -> None:
@@ -25,7 +26,6 @@ def add_launch_arguments(parser) -> None:
 
 
 def _stderr(msg: str) -> None:
-    import sys
     print(msg, file=sys.stderr)
 
 

@@ -4,10 +4,12 @@ behind the weights, so the eval-mode model sees inputs normalised with stale sta
 them on training data before evaluation removes that gap (no evaluation data is ever used)."""
 from __future__ import annotations
 
-from typing import Any, Callable, Dict, Iterable
+from typing import Any, Callable, Dict, Iterable, Optional, Sequence
 
 import torch
 from torch.nn.modules.batchnorm import _BatchNorm
+
+from ..datasets.collate import collate, move_to
 
 
 def recompute_bn_stats(model: torch.nn.Module, batches: Iterable[Dict[str, Any]],
@@ -33,3 +35,14 @@ def recompute_bn_stats(model: torch.nn.Module, batches: Iterable[Dict[str, Any]]
             m.momentum = mom
         model.train(was_training)
     return len(layers)
+
+
+def precise_bn(model: torch.nn.Module, samples: Sequence[Dict[str, Any]], batch_size: int = 2,
+               forward: Optional[Callable[[Dict[str, Any]], Any]] = None, device=None) -> int:
+    """:func:`recompute_bn_stats` over ``samples`` collated into batches of ``batch_size`` on ``device``
+    (default: the model's), through ``forward(batch)`` (default ``model.predict``); returns the number
+    of BN layers. Used by :class:`~lidar3d.engine.hooks.PreciseBNHook` and the 2D-vs-3D study."""
+    dev = device or next(model.parameters()).device
+    forward = forward or model.predict
+    batches = (move_to(collate(list(samples[i:i + batch_size])), dev) for i in range(0, len(samples), batch_size))
+    return recompute_bn_stats(model, batches, forward)

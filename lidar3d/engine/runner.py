@@ -44,6 +44,7 @@ from .sampler import EvalSampler, TrainSampler
 from .schedulers import ParamScheduler
 from .seeded_dataset import SeededDataset
 from .seeding import get_rng_state, set_random_seed, set_rng_state
+from tqdm import tqdm
 
 DATALOADER_TYPES = dict(batch_size=int, num_workers=int, shuffle=bool, dataset=Any, drop_last=bool,
                         pin_memory=bool, persistent_workers=bool, prefetch_factor=Optional[int])
@@ -339,7 +340,6 @@ class Runner:
         if not dist.is_main_process():
             return
         if console:
-            from tqdm import tqdm
             tqdm.write(f"[lidar3d] {msg}")
         if os.path.isdir(self.work_dir):
             with open(os.path.join(self.work_dir, "log.txt"), "a") as f:

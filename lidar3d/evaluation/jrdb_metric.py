@@ -26,6 +26,7 @@ import torch
 from ..registry import METRICS
 from .base import BaseMetric
 from .detection_ap import BOX_KEYS, SCORE_KEYS, average_precision_from_matches, get_field, greedy_match, to_numpy
+from ..ops.boxes import box_iou_3d, box_iou_bev
 
 CENTER_KEYS = ("centers", "pred_centers", "centers_2d")
 
@@ -35,7 +36,6 @@ def _quality(kind: str, det: np.ndarray, gt: np.ndarray) -> np.ndarray:
         return np.zeros((len(det), len(gt)))
     if kind == "centroid":
         return -np.linalg.norm(det[:, None, :2] - gt[None, :, :2], axis=2)
-    from ..ops.boxes import box_iou_3d, box_iou_bev
 
     fn = box_iou_3d if kind == "box" else box_iou_bev
     return fn(torch.as_tensor(det[:, :7], dtype=torch.float64), torch.as_tensor(gt[:, :7], dtype=torch.float64)).numpy()

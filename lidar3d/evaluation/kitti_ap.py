@@ -34,6 +34,9 @@ import torch
 from ..registry import METRICS
 from .base import BaseMetric
 from .detection_ap import BOX_KEYS, LABEL_KEYS, SCORE_KEYS, get_field, to_numpy
+from ..ops.boxes import box_iou_3d, box_iou_bev
+from ..datasets.kitti_label import camera_boxes_to_lidar
+from .kitti_result_writer import predictions_to_kitti_annos, write_kitti_results
 
 MIN_HEIGHT = (40, 25, 25)
 MAX_OCCLUSION = (0, 1, 2)
@@ -55,7 +58,6 @@ def _image_iou(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _overlaps(gt: Dict, dt: Dict, metric: str) -> np.ndarray:
     """GT x detection overlaps ``[G, D]`` for ``metric`` in ``'2d'`` (image IoU), ``'bev'``, ``'3d'``."""
-    from ..ops.boxes import box_iou_3d, box_iou_bev
 
     if metric == "2d":
         return _image_iou(np.asarray(gt["bbox"], dtype=np.float64).reshape(-1, 4),
@@ -209,7 +211,6 @@ def _as_boxes(boxes: np.ndarray) -> np.ndarray:
 
 def _gt_annos_from_sample(boxes, labels, meta, classes) -> Dict:
     """GT annos for the metric: the dataset's full KITTI label table, or (no table) all-easy boxes."""
-    from ..datasets.kitti_label import camera_boxes_to_lidar
 
     annos = meta.get("annos") if isinstance(meta, dict) else None
     if annos is not None and "calib" in meta:
@@ -251,8 +252,6 @@ class KittiMetric(BaseMetric):
             self.primary = f"kitti/mAP_{self.metrics[0]}_moderate_R40"
 
     def process(self, predictions, batch) -> None:
-        from .kitti_result_writer import predictions_to_kitti_annos, write_kitti_results
-
         for i, pred in enumerate(predictions):
             meta = batch["meta"][i] if "meta" in batch else {}
             gt = _gt_annos_from_sample(batch["gt_boxes"][i], batch["gt_labels"][i], meta, self.classes)

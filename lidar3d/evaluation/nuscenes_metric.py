@@ -11,6 +11,7 @@ from ..registry import METRICS
 from .base import BaseMetric
 from .detection_ap import BOX_KEYS, LABEL_KEYS, SCORE_KEYS, get_field
 from .nuscenes_result_writer import predictions_to_nuscenes_records, write_nuscenes_results
+from ..datasets.nuscenes_dataset import NUSCENES_CLASSES
 
 
 def run_detection_eval(data_root: str, version: str, eval_set: str, result_path: str, output_dir: str,
@@ -42,7 +43,6 @@ class NuScenesMetric(BaseMetric):
                  classes: Optional[Sequence[str]] = None, result_path: Optional[str] = None,
                  config: str = "detection_cvpr_2019", max_boxes_per_sample: int = 500):
         super().__init__()
-        from ..datasets.nuscenes_dataset import NUSCENES_CLASSES
 
         self.data_root, self.version, self.eval_set = data_root, version, eval_set
         self.classes = tuple(classes or NUSCENES_CLASSES)

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..datasets.nuscenes_geometry import lidar_boxes_to_global
 from ..utils import strict_json
+from ..datasets.io.errors import DataFormatError, require_file
 
 # attribute given to a class when the detector predicts none (moving vs static from the speed)
 _MOVING, _STATIC = 0.2, {"car": "vehicle.parked", "truck": "vehicle.parked", "bus": "vehicle.stopped",
@@ -62,7 +63,6 @@ RECORD_KEYS = ("sample_token", "translation", "size", "rotation", "velocity", "d
 def read_nuscenes_results(path) -> Dict[str, List[Dict]]:
     """``{sample_token: [record]}`` of a results JSON, checking the official top-level and record keys
     (the devkit's own ``load_prediction`` reads the same file into ``EvalBoxes``)."""
-    from ..datasets.io.errors import DataFormatError, require_file
 
     require_file(path)
     with open(path) as f:

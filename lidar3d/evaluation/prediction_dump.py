@@ -30,6 +30,22 @@ import numpy as np
 from ..registry import METRICS
 from .base import BaseMetric
 from .detection_ap import BOX_KEYS, LABEL_KEYS, SCORE_KEYS, get_field, to_numpy
+from ..datasets.io.errors import DataFormatError
+from .box_result_writer import read_box_results
+from .laser2d_result_writer import read_laser2d_results
+from .seg_result_writer import read_label_file
+from ..datasets.kitti_label import camera_boxes_to_lidar, read_kitti_label
+from ..datasets.nuscenes_geometry import global_boxes_to_lidar
+from .nuscenes_result_writer import read_nuscenes_results
+from ..datasets.scannet_classes import SEG_NYU40_IDS, map_nyu40
+from .box_result_writer import write_box_results
+from .kitti_result_writer import predictions_to_kitti_annos, write_kitti_results
+from .laser2d_result_writer import write_laser2d_results
+from .nuscenes_result_writer import predictions_to_nuscenes_records
+from .seg_result_writer import write_label_file
+from ..datasets.scannet_classes import benchmark_to_nyu40
+from ..engine.dist import is_main_process
+from .nuscenes_result_writer import write_nuscenes_results
 
 LASER_VISIBLE_POINTS = 5       # a JRDB person is visible to the laser with >= 5 points within 0.5 m
 NUSCENES_FILE = os.path.join("nuscenes", "results_nusc.json")
@@ -119,12 +135,6 @@ class PredictionDump(BaseMetric):
         return classes
 
     def process(self, predictions: List[Dict[str, Any]], batch: Dict[str, Any]) -> None:
-        from .box_result_writer import write_box_results
-        from .kitti_result_writer import predictions_to_kitti_annos, write_kitti_results
-        from .laser2d_result_writer import write_laser2d_results
-        from .nuscenes_result_writer import predictions_to_nuscenes_records
-        from .seg_result_writer import write_label_file
-
         metas = batch.get("meta") or [dict(index=i) for i in range(len(predictions))]
         if len(metas) != len(predictions):
             raise ValueError(f"PredictionDump: {len(predictions)} predictions for {len(metas)} samples")
@@ -139,7 +149,6 @@ class PredictionDump(BaseMetric):
                 write_laser2d_results(os.path.join(self.out_dir, "groundtruth", seq, frame + ".txt"), gt,
                                       occluded=laser_occluded(meta, len(gt)))
             elif kind in ("scannet", "seg"):
-                from ..datasets.scannet_classes import benchmark_to_nyu40
 
                 labels = to_numpy(pred["pts_semantic_mask"]).reshape(-1)
                 write_label_file(os.path.join(self.out_dir, kind, sample_id(meta) + ".txt"),
@@ -159,9 +168,6 @@ class PredictionDump(BaseMetric):
                                   labels, self._classes(meta))
 
     def compute(self, results) -> Dict[str, float]:
-        from ..engine.dist import is_main_process
-        from .nuscenes_result_writer import write_nuscenes_results
-
         if results and is_main_process():
             path = os.path.join(self.out_dir, NUSCENES_FILE)
             os.makedirs(os.path.dirname(path), exist_ok=True)
@@ -170,8 +176,6 @@ class PredictionDump(BaseMetric):
 
 
 def _label_indices(names, classes: Sequence[str], path: str) -> np.ndarray:
-    from ..datasets.io.errors import DataFormatError
-
     lower = [c.lower() for c in classes]
     out = []
     for n in names:
@@ -190,9 +194,6 @@ def read_dumped_prediction(dump_dir: str, meta: Dict[str, Any], classes: Optiona
     with ``meta['calib']``, nuScenes records from the global frame with ``meta['lidar2global']``.
     ScanNet NYU40 ids are mapped back to class indices. Raises FileNotFoundError naming the paths tried.
     """
-    from .box_result_writer import read_box_results
-    from .laser2d_result_writer import read_laser2d_results
-    from .seg_result_writer import read_label_file
 
     classes = classes or meta.get("classes")
     tried = []
@@ -200,7 +201,6 @@ def read_dumped_prediction(dump_dir: str, meta: Dict[str, Any], classes: Optiona
         path = os.path.join(dump_dir, "kitti", _safe(meta["frame_id"], "frame_id") + ".txt")
         tried.append(path)
         if os.path.isfile(path):
-            from ..datasets.kitti_label import camera_boxes_to_lidar, read_kitti_label
 
             annos = read_kitti_label(path)
             boxes = camera_boxes_to_lidar(annos["dimensions"], annos["location"], annos["rotation_y"], meta["calib"])
@@ -210,8 +210,6 @@ def read_dumped_prediction(dump_dir: str, meta: Dict[str, Any], classes: Optiona
         path = os.path.join(dump_dir, NUSCENES_FILE)
         tried.append(path)
         if os.path.isfile(path):
-            from ..datasets.nuscenes_geometry import global_boxes_to_lidar
-            from .nuscenes_result_writer import read_nuscenes_results
 
             recs = read_nuscenes_results(path).get(meta["sample_token"])
             if recs is not None:
@@ -231,7 +229,6 @@ def read_dumped_prediction(dump_dir: str, meta: Dict[str, Any], classes: Optiona
         path = os.path.join(dump_dir, kind, name + ".txt")
         tried.append(path)
         if os.path.isfile(path):
-            from ..datasets.scannet_classes import SEG_NYU40_IDS, map_nyu40
 
             labels = read_label_file(path)
             return dict(pts_semantic_mask=map_nyu40(labels, SEG_NYU40_IDS) if kind == "scannet" else labels)

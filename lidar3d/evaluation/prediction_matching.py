@@ -25,6 +25,11 @@ from typing import Any, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 import torch
+from ..ops.boxes import axis_aligned_iou_3d, box_iou_3d, box_iou_bev
+from .box_ap import match_detections
+from .detection_ap import greedy_match
+from .ap_2d import match_frames
+from .kitti_ap import DEFAULT_MIN_OVERLAP
 
 RULES = ("kitti", "box_ap", "jrdb", "nuscenes", "distance")
 _METRIC_RULE = {"KittiMetric": "kitti", "BoxAP": "box_ap", "ScanNetDetMetric": "box_ap", "JRDBMetric": "jrdb",
@@ -57,7 +62,6 @@ class MatchRule:
         if self.threshold is not None:
             return float(self.threshold)
         if self.kind == "kitti":
-            from .kitti_ap import DEFAULT_MIN_OVERLAP
 
             return float(DEFAULT_MIN_OVERLAP.get(str(class_name), 0.7))
         return {"nuscenes": 2.0, "distance": 0.5, "jrdb": 0.3, "box_ap": 0.25}[self.kind]
@@ -103,7 +107,6 @@ def _overlap(iou_type: str, det: np.ndarray, gt: np.ndarray) -> np.ndarray:
         return np.zeros((len(det), len(gt)))
     if iou_type == "centroid":
         return -np.linalg.norm(det[:, None, :2] - gt[None, :, :2], axis=2)
-    from ..ops.boxes import axis_aligned_iou_3d, box_iou_3d, box_iou_bev
 
     fn = dict(bev=box_iou_bev, axis_aligned=axis_aligned_iou_3d).get(iou_type, box_iou_3d)
     a = torch.as_tensor(np.asarray(det, dtype=np.float64)[:, :7])
@@ -130,8 +133,6 @@ def match_boxes(rule: MatchRule, det_boxes, det_scores, det_labels, gt_boxes, gt
     Boxes ``[K, 7+]`` (LiDAR frame), labels index ``class_names`` (needed for KITTI's per-class IoU).
     A kept detection that is not ``tp`` is a false positive; a GT that is not matched is missed.
     """
-    from .box_ap import match_detections
-    from .detection_ap import greedy_match
 
     det_boxes = np.asarray(det_boxes, dtype=np.float64)
     det_scores = np.asarray(det_scores, dtype=np.float64).reshape(-1)
@@ -184,7 +185,6 @@ def match_centers(det_centers, det_scores, gt_centers, radius: float = 0.5, scor
     """
     from scipy.optimize import linear_sum_assignment
 
-    from .ap_2d import match_frames
 
     det_centers = np.asarray(det_centers, dtype=np.float64).reshape(-1, 2)
     det_scores = np.asarray(det_scores, dtype=np.float64).reshape(-1)

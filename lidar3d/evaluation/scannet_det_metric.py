@@ -13,6 +13,7 @@ from typing import Sequence
 
 from ..registry import METRICS
 from .box_ap import BoxAP
+from ..datasets.scannet_classes import DET_CLASSES
 
 
 @METRICS.register()
@@ -20,7 +21,5 @@ class ScanNetDetMetric(BoxAP):
     """``mAP_axis_aligned@0.25`` (primary), ``mAP_axis_aligned@0.5`` and ``AP_<class>@<thr>``."""
 
     def __init__(self, class_names: Sequence[str] = None, iou_thresholds: Sequence[float] = (0.25, 0.5)):
-        from ..datasets.scannet_classes import DET_CLASSES
-
         super().__init__(class_names=class_names or DET_CLASSES, iou_thresholds=iou_thresholds,
                          iou_type="axis_aligned", strict=True)

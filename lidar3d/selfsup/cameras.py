@@ -15,6 +15,7 @@ from typing import Any, Dict, Tuple
 
 import numpy as np
 import torch
+from ..datasets.jrdb_calib import LASER_YAW, STITCHED_HEIGHT, STITCHED_WIDTH
 
 
 def project_points(xyz: torch.Tensor, K: torch.Tensor, T_cam_from_laser: torch.Tensor
@@ -50,8 +51,6 @@ class StitchedCamera:
     """JRDB stitched panorama. ``laser_z`` (m) is the laser plane's height in the base frame."""
 
     def __init__(self, laser_z: float = -0.5, laser_yaw: float = None):
-        from ..datasets.jrdb_calib import LASER_YAW, STITCHED_HEIGHT, STITCHED_WIDTH
-
         self.laser_z = float(laser_z)
         self.laser_yaw = LASER_YAW if laser_yaw is None else float(laser_yaw)
         self.image_size = (STITCHED_WIDTH, STITCHED_HEIGHT)

@@ -20,6 +20,8 @@ from .frame_labels import TargetConfig, label_sample, true_point_classes
 from .pseudo_label_dataset import frame_key
 from .pseudo_labels import PseudoLabelConfig, label_rates, scan_to_xy
 from ..utils import strict_json
+from ..datasets.jrdb_calib import LASER_YAW
+from .cameras import camera_from_meta
 
 MEAN_PERSON_BOX = (0.9, 0.5, 1.7)    # l, w, h (m): the thesis's mean JRDB box footprint, typical height
 
@@ -27,7 +29,6 @@ MEAN_PERSON_BOX = (0.9, 0.5, 1.7)    # l, w, h (m): the thesis's mean JRDB box f
 def laser_to_output_frame(centers: np.ndarray, meta: Dict[str, Any]) -> np.ndarray:
     """Laser-frame centres ``[K, 2]`` -> the frame of the dataset's 3D labels (JRDB: the base frame)."""
     if str(meta.get("dataset", "")).lower() == "jrdb":
-        from ..datasets.jrdb_calib import LASER_YAW
         c, s = np.cos(LASER_YAW), np.sin(LASER_YAW)
         return centers @ np.array([[c, -s], [s, c]]).T
     return centers
@@ -39,7 +40,6 @@ def annotation_distances_in_view(sample: Dict[str, Any], xy: torch.Tensor, jrdb_
     ``min_points`` beams within ``radius`` m, the thesis's rule for JRDB's 2D annotations) and that
     project into the camera's image: the population pseudo-labels can come from (thesis fig. 5.3).
     ``xy [P, 2]``: the sample's last scan in the laser frame (m)."""
-    from .cameras import camera_from_meta
     gt = np.asarray(sample.get("gt_centers", np.zeros((0, 2))), dtype=np.float32).reshape(-1, 2)
     if not len(gt):
         return np.zeros(0)

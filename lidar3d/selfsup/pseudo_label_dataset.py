@@ -22,6 +22,7 @@ from ..datasets.base import BaseDataset
 from ..registry import DATASETS, build
 from .frame_labels import TargetConfig, label_sample
 from .pseudo_labels import PseudoLabelConfig, pseudo_label_targets, scan_to_xy
+import torch
 
 
 def frame_key(meta: Dict[str, Any], index: int) -> str:
@@ -82,7 +83,6 @@ class PseudoLabelDataset(BaseDataset):
         centers = np.asarray(entry["centers"], dtype=np.float32).reshape(-1, 2)
         background = np.zeros(np.asarray(sample["scan_angles"]).shape[0], dtype=bool)
         background[np.asarray(entry["background"], dtype=np.int64)] = True
-        import torch
         xy = scan_to_xy(torch.as_tensor(np.asarray(sample["scans"], dtype=np.float32)[-1]),
                         torch.as_tensor(np.asarray(sample["scan_angles"], dtype=np.float32)))
         cls, reg_mask, _ = pseudo_label_targets(xy, torch.as_tensor(centers), torch.as_tensor(background),

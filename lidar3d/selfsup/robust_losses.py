@@ -13,6 +13,7 @@ import torch.nn as nn
 import torch.nn.functional as F
 
 from ..registry import LOSSES
+from ..registry import build
 
 
 def partially_huberized_nll(p: torch.Tensor, tau: float = 5.0) -> torch.Tensor:
@@ -88,7 +89,6 @@ class MixupClassification(nn.Module):
 
     def __init__(self, weight: float = 0.7, alpha: float = 0.2, base_loss: Optional[dict] = None):
         super().__init__()
-        from ..registry import build
         self.weight = weight
         self.alpha = alpha
         self.base = build(base_loss, LOSSES) if base_loss else None

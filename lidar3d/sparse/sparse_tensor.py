@@ -8,6 +8,8 @@ import torch
 from .coords import IntOr3, check_coords, triple
 from .kernel_map import build_submanifold_map
 from .kernel_map_cache import KernelMapCache
+from .dense import sparse_to_dense
+from .dense import sparse_to_bev
 
 
 class SparseTensor:
@@ -84,11 +86,9 @@ class SparseTensor:
         ``spatial_shape`` (X, Y, Z) defaults to this tensor's, else to ``coords.max + 1``. Voxels
         outside the shape (or with negative coordinates) raise an error rather than vanish.
         """
-        from .dense import sparse_to_dense
         return sparse_to_dense(self, spatial_shape, channels_first)
 
     def to_bev(self, spatial_shape: Optional[Sequence[int]] = None) -> torch.Tensor:
         """Bird's-eye view ``[B, C * Z, Y, X]``: z folded into channels (channel ``c * Z + z``),
         rows along y and columns along x — the layout SECOND/CenterPoint BEV necks expect."""
-        from .dense import sparse_to_bev
         return sparse_to_bev(self, spatial_shape)

@@ -23,13 +23,14 @@ from ..evaluation.jrdb_metric import JRDBMetric
 from .eer import detected_by_table, detected_mask, eer_threshold
 from .late_fusion import Detections, LateFusion
 from ..utils import strict_json
+import time
+from ..evaluation.jrdb_metric import group_sizes
 
 SETTINGS = ("default", "2d_visible")
 
 
 def add_fusion(frames: List[Dict[str, Any]], fusion: LateFusion, key: str = "fusion") -> None:
     """Fuse each frame's laser and LiDAR detections into ``frame[key]`` (timed in ``time_fusion``)."""
-    import time
     for f in frames:
         t0 = time.perf_counter()
         out = fusion(Detections(f["laser"]["centers"], f["laser"]["scores"], f["laser"]["boxes"]),
@@ -98,7 +99,6 @@ def run_study(frames: List[Dict[str, Any]], names: Dict[str, str], radii: Sequen
 
 
 def evaluate_count(frames, setting: str, group: int) -> int:
-    from ..evaluation.jrdb_metric import group_sizes
     n = 0
     for f in frames:
         if len(f["gt"]):

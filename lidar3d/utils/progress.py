@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 import time
 from typing import Dict, Iterable, Iterator, Optional
+from tqdm import tqdm
 
 
 def _duration(seconds: float) -> str:
@@ -33,7 +34,6 @@ class Progress:
         self._t0 = self._last = time.perf_counter()
         self._start = initial
         if enabled and getattr(self.stream, "isatty", lambda: False)():
-            from tqdm import tqdm
             self.bar = tqdm(total=total, initial=initial, desc=desc, dynamic_ncols=True, file=self.stream)
 
     def update(self, n: int = 1, postfix: Optional[Dict[str, str]] = None) -> None:

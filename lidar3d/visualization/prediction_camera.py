@@ -9,14 +9,13 @@ import numpy as np
 from .figure import axes_for, finish
 from .match_style import add_legend, detection_colors, gt_colors
 from .sample_camera import SampleCamera
+from ..datasets.synthetic.pinhole_camera import box_corners_3d
 
 # the 12 edges of box_corners_3d's corner order (index = 4 ix + 2 iy + iz): corners differing in one bit
 EDGES = [(i, i | b) for b in (1, 2, 4) for i in range(8) if not i & b]
 
 
 def _draw_wireframes(ax, camera: SampleCamera, boxes: np.ndarray, colors, lw: float, ls: str = "-") -> None:
-    from ..datasets.synthetic.pinhole_camera import box_corners_3d
-
     if len(boxes) == 0:
         return
     corners = box_corners_3d(np.asarray(boxes, dtype=np.float64)[:, :7])              # [M, 8, 3]

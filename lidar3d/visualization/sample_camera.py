@@ -12,6 +12,11 @@ from dataclasses import dataclass
 from typing import Any, Dict, Optional, Tuple
 
 import numpy as np
+from ..datasets.jrdb_calib import STITCHED_HEIGHT, STITCHED_WIDTH
+from ..datasets.synthetic.pinhole_camera import project
+from ..datasets.jrdb_calib import project_to_stitched
+from ..datasets.kitti_calib import lidar_to_camera, project_camera_to_image
+from ..datasets.kitti_calib import lidar_to_camera
 
 
 @dataclass
@@ -29,16 +34,13 @@ class SampleCamera:
         for the panorama: not at the sensor axis)."""
         xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
         if self.kind == "jrdb_stitched":
-            from ..datasets.jrdb_calib import project_to_stitched
 
             u, v, _ = project_to_stitched(xyz)
             return np.stack([u, v], axis=1), np.hypot(xyz[:, 0], xyz[:, 1]) > 0.1
         if self.kind == "kitti":
-            from ..datasets.kitti_calib import lidar_to_camera, project_camera_to_image
 
             cam = lidar_to_camera(xyz, self.calib)
             return project_camera_to_image(cam, self.calib), cam[:, 2] > 0.1
-        from ..datasets.synthetic.pinhole_camera import project
 
         uv, depth = project(xyz, np.asarray(self.calib["K"], np.float64),
                             np.asarray(self.calib["T_cam_from_lidar"], np.float64))
@@ -48,7 +50,6 @@ class SampleCamera:
         """Distance used to colour points (m): camera depth, or horizontal range for the panorama."""
         xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
         if self.kind == "kitti":
-            from ..datasets.kitti_calib import lidar_to_camera
 
             return lidar_to_camera(xyz, self.calib)[:, 2]
         if self.kind == "pinhole":
@@ -72,7 +73,6 @@ def sample_camera(sample: Dict[str, Any], dataset: Any = None) -> Optional[Sampl
         w, h = calib["image_size"]
         return SampleCamera("pinhole", (int(w), int(h)), None, calib)
     if meta.get("dataset") == "jrdb":
-        from ..datasets.jrdb_calib import STITCHED_HEIGHT, STITCHED_WIDTH
 
         image = None
         root = getattr(dataset, "root", None)

@@ -2,6 +2,9 @@
 from __future__ import annotations
 
 from typing import Optional
+import os
+import numpy as np
+import logging
 
 
 class DataFormatError(ValueError):
@@ -20,7 +23,6 @@ class DataFormatError(ValueError):
 
 def require_file(path) -> None:
     """Raise :class:`DataFormatError` when ``path`` is not an existing file."""
-    import os
 
     if not os.path.isfile(path):
         raise DataFormatError(path, "file not found")
@@ -29,7 +31,6 @@ def require_file(path) -> None:
 def check_finite_points(points, path) -> None:
     """Raise when a point array has NaN/inf in any column (coordinates, reflectance, ...): names the
     first bad row (0-based) and column."""
-    import numpy as np
 
     bad = ~np.isfinite(points)
     if bad.any():
@@ -49,8 +50,6 @@ class SkipBadFrames:
     skip_bad: bool = False
 
     def __getitem__(self, index: int):
-        import logging
-
         n = len(self)
         for step in range(n):
             i = (index + step) % n

@@ -10,6 +10,7 @@ import torch
 from ..io.bin_reader import write_points_bin
 from ...utils import strict_json
 from ...utils.progress import track
+from ...ops.boxes import points_in_boxes
 
 
 def kitti_difficulty(annos: Dict, keep: np.ndarray) -> np.ndarray:
@@ -28,7 +29,6 @@ def create_gt_database(dataset, root: str, prefix: str) -> str:
     ``dataset`` yields samples (docs/architecture.md) with ``points``, ``gt_boxes`` and ``gt_labels`` (no
     pipeline); KITTI samples also give difficulties from ``meta['annos']``. Returns the index path.
     """
-    from ...ops.boxes import points_in_boxes
 
     db_dir = os.path.join(root, f"{prefix}_gt_database")
     os.makedirs(db_dir, exist_ok=True)

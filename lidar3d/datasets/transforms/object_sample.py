@@ -20,6 +20,7 @@ from ...registry import TRANSFORMS
 from ..io.bin_reader import read_points_bin
 from ..io.errors import require_file
 from .random_state import SeededTransform
+from ...ops.boxes import box_iou_bev, points_in_boxes
 
 
 @TRANSFORMS.register()
@@ -55,8 +56,6 @@ class ObjectSample(SeededTransform):
             self.db[cls] = pool
 
     def __call__(self, sample: dict) -> dict:
-        from ...ops.boxes import box_iou_bev, points_in_boxes
-
         rng = self.rng(sample)
         boxes = sample.get("gt_boxes", np.zeros((0, 7), np.float32))
         labels = sample.get("gt_labels", np.zeros(0, np.int64))

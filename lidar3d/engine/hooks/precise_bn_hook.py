@@ -7,9 +7,8 @@ from typing import Optional
 import numpy as np
 import torch
 
-from ...datasets.collate import collate, move_to
 from ...registry import HOOKS
-from ..precise_bn import recompute_bn_stats
+from ..precise_bn import precise_bn
 from .eval_hook import EvalHook
 
 
@@ -45,13 +44,12 @@ class PreciseBNHook(EvalHook):
         index = np.linspace(0, len(dataset) - 1, n).round().astype(int)
         size = int(self.batch_size or loader.batch_size or 1)
         model = runner.raw_model
-        batches = (collate([dataset[int(i)] for i in index[k:k + size]]) for k in range(0, n, size))
+        samples = [dataset[int(i)] for i in index]
         py_state, np_state = random.getstate(), np.random.get_state()
         devices = [runner.device] if runner.device.type == "cuda" else []
         with torch.random.fork_rng(devices=devices):
             try:
-                self.num_layers = recompute_bn_stats(model, batches,
-                                                     lambda b: model.loss(move_to(b, runner.device)))
+                self.num_layers = precise_bn(model, samples, size, forward=model.loss, device=runner.device)
             finally:
                 random.setstate(py_state)
                 np.random.set_state(np_state)

@@ -22,12 +22,15 @@ import torch.nn.functional as F
 from torch import nn
 
 from ...registry import ATTENTION, BACKBONES, build
+from ...sparse.modules import SparseBatchNorm  # safe with 0 or 1 voxels in training
+from ...sparse.conv import SubMConv3d
+from ...sparse.conv import SparseConv3d, SparseInverseConv3d, SubMConv3d
+from ...attention.tokens import Tokens
 
 DEPTHS = {14: (1, 1, 1, 1, 1, 1, 1, 1), 18: (2, 2, 2, 2, 2, 2, 2, 2), 34: (2, 3, 4, 6, 2, 2, 2, 2)}
 
 
 def _bn(channels: int) -> nn.Module:
-    from ...sparse.modules import SparseBatchNorm  # safe with 0 or 1 voxels in training
     return SparseBatchNorm(channels)
 
 
@@ -40,7 +43,6 @@ class BasicBlock(nn.Module):
 
     def __init__(self, in_channels: int, out_channels: int):
         super().__init__()
-        from ...sparse.conv import SubMConv3d
 
         self.conv1 = SubMConv3d(in_channels, out_channels, 3, bias=False)
         self.bn1 = _bn(out_channels)
@@ -95,7 +97,6 @@ class MinkUNet(nn.Module):
                  stem_kernel: int = 5, attention: Optional[dict] = None, attention_stride: int = 2,
                  voxel_size: Union[float, Sequence[float]] = 1.0):
         super().__init__()
-        from ...sparse.conv import SparseConv3d, SparseInverseConv3d, SubMConv3d
 
         if layers is None:
             if depth not in DEPTHS:
@@ -139,8 +140,6 @@ class MinkUNet(nn.Module):
         self.out_channels = c
 
     def _attend(self, x):
-        from ...attention.tokens import Tokens
-
         tokens = Tokens.from_sparse(x, self.voxel_size)
         return x.replace_feature(self.attention(tokens).feats)
 

@@ -19,6 +19,8 @@ import torch
 from torch import nn
 
 from ...registry import BACKBONES
+from ...ops import ball_query, farthest_point_sample, group_points
+from ...ops import three_nn_interpolate
 
 
 class SharedMLP(nn.Module):
@@ -66,8 +68,6 @@ class SetAbstraction(nn.Module):
         self.out_channels = sum(ch[-1] for ch in mlp_channels)
 
     def forward(self, xyz, feats, batch, counts):
-        from ...ops import ball_query, farthest_point_sample, group_points
-
         if self.num_points is None:
             raise RuntimeError("use GlobalSetAbstraction for num_points=None")
         want = torch.where(counts > 0, torch.full_like(counts, self.num_points), torch.zeros_like(counts))
@@ -96,8 +96,6 @@ class FeaturePropagation(nn.Module):
         self.out_channels = mlp_channels[-1]
 
     def forward(self, xyz, batch, skip, coarse_xyz, coarse_batch, coarse_feats):
-        from ...ops import three_nn_interpolate
-
         up = three_nn_interpolate(xyz, coarse_xyz, coarse_feats, batch, coarse_batch)
         return self.mlp(up if skip is None else torch.cat([up, skip], -1))
 

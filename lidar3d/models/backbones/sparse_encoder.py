@@ -14,6 +14,11 @@ from typing import Optional, Sequence, Union
 from torch import nn
 
 from ...registry import ATTENTION, BACKBONES, build
+from ...sparse.conv import SparseConv3d, SubMConv3d
+from ...sparse.kernel_map import conv_output_shape
+from ...sparse.modules import SparseBatchNorm, SparseReLU, SparseSequential
+from ...sparse import SparseTensor
+from ...attention.tokens import Tokens
 
 
 @BACKBONES.register()
@@ -37,9 +42,6 @@ class SparseEncoder(nn.Module):
                  attention: Optional[dict] = None, voxel_size: Union[float, Sequence[float]] = 1.0,
                  point_cloud_range: Optional[Sequence[float]] = None):
         super().__init__()
-        from ...sparse.conv import SparseConv3d, SubMConv3d
-        from ...sparse.kernel_map import conv_output_shape
-        from ...sparse.modules import SparseBatchNorm, SparseReLU, SparseSequential
 
         if len(encoder_channels) != len(encoder_paddings) or any(
                 len(c) != len(p) for c, p in zip(encoder_channels, encoder_paddings)):
@@ -82,7 +84,6 @@ class SparseEncoder(nn.Module):
 
     def forward(self, x):
         """SparseTensor (stride 1) -> BEV ``[B, out_channels, Y_out, X_out]``."""
-        from ...sparse import SparseTensor
 
         if x.spatial_shape is None:
             x = SparseTensor(x.features, x.coords, x.stride, x.cache, x.batch_size, self.sparse_shape)
@@ -93,7 +94,6 @@ class SparseEncoder(nn.Module):
         for stage in self.stages:
             x = stage(x)
         if self.attention is not None and x.num_voxels:
-            from ...attention.tokens import Tokens
 
             origin = 0.0 if self.point_cloud_range is None else list(self.point_cloud_range[:3])
             x = x.replace_feature(self.attention(Tokens.from_sparse(x, self.voxel_size, origin)).feats)

@@ -12,6 +12,7 @@ import torch
 from torch import nn
 
 from ...registry import BACKBONES, NECKS, build
+from ...ops.voxelize import grid_size
 
 
 @BACKBONES.register()
@@ -37,7 +38,6 @@ class VoxelNet(nn.Module):
                  voxel_encoder: Optional[dict] = None, middle_encoder: Optional[dict] = None,
                  backbone: Optional[dict] = None, neck: Optional[dict] = None):
         super().__init__()
-        from ...ops.voxelize import grid_size
 
         self.in_channels = int(in_channels)
         self.voxel_size = tuple(float(v) for v in voxel_size)

@@ -20,6 +20,9 @@ from torch import nn
 
 from ...registry import BACKBONES, HEADS, MODELS, build
 from .batch_points import require_finite_points
+import inspect
+from ...ops.voxel_keys import coord_keys, keys_to_coords
+from ...sparse import SparseTensor
 
 
 def voxel_majority_label(voxel_index: torch.Tensor, labels: torch.Tensor, num_voxels: int,
@@ -41,7 +44,6 @@ def voxel_majority_label(voxel_index: torch.Tensor, labels: torch.Tensor, num_vo
 
 
 def _init_params(cls) -> set:
-    import inspect
     return set(inspect.signature(cls).parameters)
 
 
@@ -122,7 +124,6 @@ class Segmentor(nn.Module):
             feats: float ``[V, in_channels]`` mean of the point columns in each voxel.
             point2voxel: int64 ``[N]`` row of ``coords`` holding each point.
         """
-        from ...ops.voxel_keys import coord_keys, keys_to_coords
 
         b = points[:, 0].long()
         xyz = points[:, 1:4]
@@ -159,7 +160,6 @@ class Segmentor(nn.Module):
             empty = points.new_zeros((0, self.backbone.out_channels)) + 0.0 * sum(
                 p.sum() for p in self.backbone.parameters())
             return self.head(empty), torch.zeros(0, dtype=torch.long, device=points.device), points
-        from ...sparse import SparseTensor
 
         coords, feats, point2voxel = self.voxelize(points, batch_size)
         out = self.backbone(SparseTensor(feats, coords, stride=1, batch_size=batch_size))

@@ -19,6 +19,8 @@ from torch import nn
 
 from ...registry import ATTENTION, HEADS, MODELS, build
 from .batch_points import batch_points
+from ..backbones.pointnet2 import SetAbstraction
+from ...attention import Tokens
 
 
 @MODELS.register()
@@ -41,7 +43,6 @@ class ThreeDETR(nn.Module):
                  encoder: Optional[dict] = None, encoder_pooling: Optional[dict] = None,
                  head: Optional[dict] = None):
         super().__init__()
-        from ..backbones.pointnet2 import SetAbstraction
 
         if in_channels < 3:
             raise ValueError(f"ThreeDETR: in_channels counts x, y, z and must be >= 3, got {in_channels}")
@@ -81,7 +82,6 @@ class ThreeDETR(nn.Module):
 
     def encode(self, batch: Dict[str, Any]):
         """Encoder tokens as dense ``xyz [B, M, 3]``, ``feats [B, M, C]``."""
-        from ...attention import Tokens
 
         pts = self._points(batch)
         bsz = int(batch.get("batch_size", int(pts[:, 0].max()) + 1 if pts.shape[0] else 1))

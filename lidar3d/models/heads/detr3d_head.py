@@ -24,6 +24,7 @@ from torch import nn
 from ...ops.boxes import axis_aligned_giou_3d, axis_aligned_iou_3d, box_iou_bev, greedy_suppression
 from ...registry import HEADS
 from .detr3d_head_matcher import HungarianMatcher
+from ...ops import farthest_point_sample
 
 
 def _mlp(cin: int, hidden: int, cout: int, num_layers: int = 2) -> nn.Sequential:
@@ -125,8 +126,6 @@ class DETR3DHead(nn.Module):
 
     # ------------------------------------------------------------------ forward
     def forward(self, xyz: torch.Tensor, feats: torch.Tensor) -> Dict[str, object]:
-        from ...ops import farthest_point_sample
-
         b, m, _ = xyz.shape
         lo = xyz.amin(1, keepdim=True)
         extent = (xyz.amax(1, keepdim=True) - lo).clamp_min(1e-3)
