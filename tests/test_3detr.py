@@ -5,7 +5,7 @@ import torch
 
 from lidar3d.datasets.collate import collate
 from lidar3d.evaluation.box_ap import BoxAP
-from lidar3d.models.heads.detr3d_head_matcher import HungarianMatcher, hungarian_assign
+from lidar3d.models.heads.three_detr_matcher import HungarianMatcher, hungarian_assign
 from lidar3d.registry import MODELS, build
 
 CLASSES = ["cube", "bench"]
@@ -43,7 +43,7 @@ def small_cfg(attention="Full", **kw):
                sa_num_samples=16, sa_channels=(32, 64),
                encoder=dict(type="AttentionBlock", attention=dict(type=attention), channels=64, ffn_channels=64,
                             num_layers=2, num_heads=4, pos_embed=None, attn_dropout=0.0, ffn_dropout=0.0),
-               head=dict(type="DETR3DHead", num_queries=24, channels=64, ffn_channels=64, num_layers=2, num_heads=4,
+               head=dict(type="ThreeDETRHead", num_queries=24, channels=64, ffn_channels=64, num_layers=2, num_heads=4,
                          dropout=0.0, matcher=dict(cost_class=1, cost_center=1, cost_giou=2),
                          loss_weights=dict(giou=1.0)))
     cfg.update(kw)
@@ -96,7 +96,7 @@ def test_shapes_losses_and_bad_input():
 
 
 def test_rotated_boxes_variant_runs():
-    model = build(small_cfg(head=dict(type="DETR3DHead", num_queries=16, channels=64, ffn_channels=64, num_layers=1,
+    model = build(small_cfg(head=dict(type="ThreeDETRHead", num_queries=16, channels=64, ffn_channels=64, num_layers=1,
                                       num_heads=4, axis_aligned=False, num_angle_bins=12)), MODELS)
     room = make_room(2)
     room["gt_boxes"][:, 6] = torch.tensor([0.3, -2.0, 3.0, 1.0])

@@ -95,7 +95,7 @@ def test_3detr_with_masking_and_pooling_trains_and_predicts():
                encoder=dict(type="AttentionBlock", attention=dict(type="Full", mask_radius=[0.3, 0.6, 1.2]),
                             channels=64, ffn_channels=64, num_layers=3, num_heads=4, pos_embed=None),
                encoder_pooling=dict(num_points=64, radius=0.4, num_samples=8),
-               head=dict(type="DETR3DHead", num_queries=8, channels=64, ffn_channels=64, num_layers=2, num_heads=4))
+               head=dict(type="ThreeDETRHead", num_queries=8, channels=64, ffn_channels=64, num_layers=2, num_heads=4))
     model = build(cfg, MODELS)
     batch = collate([sample, sample])
     losses = model.loss(batch)

@@ -18,7 +18,7 @@ PN2 = sorted((REPO / "configs" / "pointnet2").glob("*.py"))
 def test_every_variant_exists():
     names = {p.stem for p in MINK}
     for depth in (18, 34):
-        for ds in ("scannet", "simroom"):
+        for ds in ("scannet", "simrooms"):
             for res in ("5cm", "2cm"):
                 for suffix in ("", "_local", "_gha"):
                     assert f"minkunet{depth}_{ds}_{res}{suffix}" in names
@@ -64,7 +64,7 @@ def test_config_loads_and_builds(path):
             b = base.model.to_dict()
             b["backbone"].pop("attention"), m["backbone"].pop("attention")
             assert b == m
-    if name.startswith("pointnet2") or "_simroom_5cm" in name:  # building all 26 takes too long; the
+    if name.startswith("pointnet2") or "_simrooms_5cm" in name:  # building all 26 takes too long; the
         model = build(cfg.model.to_dict(), MODELS)              # others differ only in the values above
         assert isinstance(model, torch.nn.Module)
 
@@ -78,7 +78,7 @@ SMALL_OVERRIDES = [
 
 @pytest.mark.parametrize("attention", ["Full", "Local", "BigBird", "GHA"])
 def test_attention_type_swaps_through_cfg_options(attention):
-    cfg = Config.fromfile(str(REPO / "configs" / "minkunet" / "minkunet34_simroom_5cm_gha.py"))
+    cfg = Config.fromfile(str(REPO / "configs" / "minkunet" / "minkunet34_simrooms_5cm_gha.py"))
     cfg.merge_from_dotlist(SMALL_OVERRIDES, allow_new=True)
     cfg.merge_from_dotlist([f"model.backbone.attention.attention.type={attention}"])  # the path must exist
     torch.manual_seed(0)
@@ -97,9 +97,9 @@ def test_attention_type_swaps_through_cfg_options(attention):
     assert [p["pts_semantic_mask"].shape[0] for p in model.predict(batch)] == [300, 120]
 
 
-def test_simroom_configs_use_the_dataset_class_names():
+def test_simrooms_configs_use_the_dataset_class_names():
     from lidar3d.datasets.synthetic.sim_rooms import SEG_CLASSES
 
     for path in MINK + PN2:
-        if "simroom" in path.stem:
+        if "simrooms" in path.stem:
             assert tuple(Config.fromfile(str(path)).val_evaluator.classes) == SEG_CLASSES, path.stem

@@ -17,7 +17,7 @@ SHRINK = [
 ]
 
 
-def test_train_py_minkunet34_gha_simroom_reports_miou(tmp_path):
+def test_train_py_minkunet34_gha_simrooms_reports_miou(tmp_path):
     import torch
 
     sys.path.insert(0, str(REPO / "tools"))
@@ -29,7 +29,7 @@ def test_train_py_minkunet34_gha_simroom_reports_miou(tmp_path):
 
     # the widths are MinkUNet defaults, not config keys (an override would be refused): use a child config
     child = tmp_path / "tiny.py"
-    base = REPO / "configs" / "minkunet" / "minkunet34_simroom_5cm_gha.py"
+    base = REPO / "configs" / "minkunet" / "minkunet34_simrooms_5cm_gha.py"
     child.write_text(f"_base_ = {str(base)!r}\nmodel = dict(backbone=dict(planes=(8, 8, 8, 8, 8, 8, 8, 8), "
                      f"init_channels=8, stem_kernel=3))\n")
     assert Config.fromfile(str(child)).model.backbone.attention.attention.type == "GHA"

@@ -1,5 +1,5 @@
 # MinkUNet14 on SimRooms, 10 cm voxels, sized to train to a plateau on a 2-core CPU.
-# Against minkunet18_simroom_5cm.py: depth 14 (one block per stage), planes 16-32-64-128 | 128-64-48-48
+# Against minkunet18_simrooms_5cm.py: depth 14 (one block per stage), planes 16-32-64-128 | 128-64-48-48
 # and a 16-channel stem (about 1/4 of the widths), 10 cm instead of 5 cm voxels, batch 4, and 1500
 # iterations of OneCycle (lr 1e-2) instead of 600 epochs. Rooms keep the SimRooms 40k points.
 _base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms.py', '../_base_/default_runtime.py']

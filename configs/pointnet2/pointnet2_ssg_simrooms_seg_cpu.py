@@ -1,8 +1,8 @@
 # PointNet++ (SSG) segmentation on SimRooms, sized to train to a plateau on a 2-core CPU. Against
-# pointnet2_ssg_simroom_seg.py: half the widths in every set-abstraction and feature-propagation level,
+# pointnet2_ssg_simrooms_seg.py: half the widths in every set-abstraction and feature-propagation level,
 # batch 4 of 8192-point rooms, and 1500 iterations of cosine AdamW (lr 2e-3) instead of 200 epochs.
 # Evaluated on the val / test rooms sampled to 8192 points, as it trains.
-_base_ = './pointnet2_ssg_simroom_seg.py'
+_base_ = './pointnet2_ssg_simrooms_seg.py'
 
 model = dict(backbone=dict(sa_channels=((16, 16, 32), (32, 32, 64), (64, 64, 128), (128, 128, 256)),
                            fp_channels=((128, 128), (128, 128), (128, 64), (64, 64, 64))),

@@ -86,7 +86,7 @@ FAMILIES: Dict[str, Family] = {
         title="PointNet++ SSG segmentation on SimRooms",
         rows=[Row("ssg", "configs/pointnet2/pointnet2_ssg_simrooms_seg_cpu.py", label="PointNet++ SSG, half width")],
         metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
-        notes="PointNet++ SSG with half the widths of pointnet2_ssg_simroom_seg.py in every level, batch 4 of "
+        notes="PointNet++ SSG with half the widths of pointnet2_ssg_simrooms_seg.py in every level, batch 4 of "
               "8192-point rooms, 1500 iterations of cosine AdamW (lr 2e-3) instead of 200 epochs; val / test "
               "rooms sampled to 8192 points as in training (not the 40k points of the MinkUNet rows)."),
     "centerpoint_nus": Family(

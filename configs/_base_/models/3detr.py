@@ -11,7 +11,7 @@ model = dict(
     encoder=dict(type='AttentionBlock', attention=dict(type='Full'), channels=256, ffn_channels=128, num_layers=3,
                  num_heads=4, attn_dropout=0.1, ffn_dropout=0.1, pos_embed=None),
     encoder_pooling=None,
-    head=dict(type='DETR3DHead', num_queries=256, channels=256, ffn_channels=256, num_layers=8, num_heads=4,
+    head=dict(type='ThreeDETRHead', num_queries=256, channels=256, ffn_channels=256, num_layers=8, num_heads=4,
               dropout=0.1, axis_aligned=True,
               matcher=dict(cost_class=1.0, cost_center=0.0, cost_giou=2.0),
               loss_weights=dict(cls=1.0, center=5.0, size=1.0, giou=0.0),

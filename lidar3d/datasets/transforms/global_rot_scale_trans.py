@@ -6,7 +6,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ...registry import TRANSFORMS
-from .random_state import SeededTransform
+from .sample_selection import SeededTransform
 
 
 def rotate_scene(sample: dict, angle: float) -> dict:

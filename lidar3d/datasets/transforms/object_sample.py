@@ -19,7 +19,7 @@ import torch
 from ...registry import TRANSFORMS
 from ..io.bin_reader import read_points_bin
 from ..io.errors import require_file
-from .random_state import SeededTransform
+from .sample_selection import SeededTransform
 from ...ops.boxes import box_iou_bev, points_in_boxes
 
 

@@ -6,7 +6,7 @@ from typing import Sequence
 import numpy as np
 
 from ...registry import TRANSFORMS
-from .random_state import select_boxes, select_points
+from .sample_selection import select_boxes, select_points
 
 
 @TRANSFORMS.register()

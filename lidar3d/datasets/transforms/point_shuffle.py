@@ -4,7 +4,7 @@ from __future__ import annotations
 from typing import Optional
 
 from ...registry import TRANSFORMS
-from .random_state import SeededTransform, select_points
+from .sample_selection import SeededTransform, select_points
 
 
 @TRANSFORMS.register()

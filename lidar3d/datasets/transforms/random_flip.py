@@ -6,7 +6,7 @@ from typing import Optional
 import numpy as np
 
 from ...registry import TRANSFORMS
-from .random_state import SeededTransform
+from .sample_selection import SeededTransform
 
 
 def flip_scene(sample: dict, axis: str) -> dict:

@@ -6,7 +6,7 @@ from typing import Optional
 import numpy as np
 
 from ...registry import TRANSFORMS
-from .random_state import SeededTransform, select_boxes, select_points
+from .sample_selection import SeededTransform, select_boxes, select_points
 
 
 @TRANSFORMS.register()

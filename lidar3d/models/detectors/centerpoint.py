@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from ...registry import BACKBONES, HEADS, MODELS, NECKS, build
-from .batch_points import batch_points
+from .input_checks import batch_points
 
 
 def _build_with_known(cfg: dict, registry, **defaults):

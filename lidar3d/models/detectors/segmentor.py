@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from ...registry import BACKBONES, HEADS, MODELS, build
-from .batch_points import require_finite_points
+from .input_checks import require_finite_points
 import inspect
 from ...ops.voxel_keys import coord_keys, keys_to_coords
 from ...sparse import SparseTensor

@@ -4,7 +4,7 @@
       -> PointNet++ set abstraction: ``num_points`` FPS centres per sample, ball-query groups, MLP + max
       -> transformer encoder: an ``AttentionBlock`` whose ``attention.type`` is Full / Local / BigBird / GHA
          (optionally 3DETR-m style: one layer, a second set abstraction that halves the points, the rest)
-      -> DETR3DHead: FPS queries, decoder, boxes, Hungarian set loss.
+      -> ThreeDETRHead: FPS queries, decoder, boxes, Hungarian set loss.
 
 Every sample keeps exactly ``num_points`` encoder tokens (FPS repeats points of small clouds), so the
 decoder works on dense ``[B, M, C]`` tensors.
@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from ...registry import ATTENTION, HEADS, MODELS, build
-from .batch_points import batch_points
+from .input_checks import batch_points
 from ..backbones.pointnet2 import SetAbstraction
 from ...attention import Tokens
 
@@ -35,7 +35,7 @@ class ThreeDETR(nn.Module):
         encoder_pooling: None, or ``dict(num_points=..., radius=..., num_samples=...)`` for 3DETR-m's
             intermediate pooling after the encoder's first layer. 3DETR-m's distance masking is the
             Full attention's ``mask_radius`` (per-layer lists are split across the pooling).
-        head: ``DETR3DHead`` config (built with ``in_channels`` and ``class_names``).
+        head: ``ThreeDETRHead`` config (built with ``in_channels`` and ``class_names``).
     """
 
     def __init__(self, class_names: Sequence[str], in_channels: int = 3, num_points: int = 2048,
@@ -74,7 +74,7 @@ class ThreeDETR(nn.Module):
             self.encoder_after_pooling = build(rest, ATTENTION, in_channels=c)
         else:
             self.encoder = build(encoder, ATTENTION, in_channels=c)
-        self.head = build(head or dict(type="DETR3DHead"), HEADS, in_channels=c, class_names=self.class_names)
+        self.head = build(head or dict(type="ThreeDETRHead"), HEADS, in_channels=c, class_names=self.class_names)
 
     # ------------------------------------------------------------------ features
     def _points(self, batch: Dict[str, Any]) -> torch.Tensor:

@@ -1,4 +1,4 @@
-"""DETR3DHead: the 3DETR decoder. FPS query points, Fourier positional codes, box prediction, set losses.
+"""ThreeDETRHead: the 3DETR decoder. FPS query points, Fourier positional codes, box prediction, set losses.
 
 Input: encoder tokens as dense per-sample tensors ``xyz [B, M, 3]`` (metres) and ``feats [B, M, C]``.
 Coordinates are normalised to each sample's point-cloud box ``[lo, hi]`` (from the encoder points), as
@@ -23,7 +23,7 @@ from torch import nn
 
 from ...ops.boxes import axis_aligned_giou_3d, axis_aligned_iou_3d, box_iou_bev, greedy_suppression
 from ...registry import HEADS
-from .detr3d_head_matcher import HungarianMatcher
+from .three_detr_matcher import HungarianMatcher
 from ...ops import farthest_point_sample
 
 
@@ -72,7 +72,7 @@ class DecoderLayer(nn.Module):
 
 
 @HEADS.register()
-class DETR3DHead(nn.Module):
+class ThreeDETRHead(nn.Module):
     """3DETR decoder + box heads + Hungarian set loss (see module docstring).
 
     Args:
@@ -113,7 +113,7 @@ class DETR3DHead(nn.Module):
         weights = dict(cls=1.0, center=5.0, size=1.0, giou=0.0, angle_cls=0.1, angle_reg=0.5)
         unknown = set(loss_weights or {}) - set(weights)
         if unknown:
-            raise KeyError(f"DETR3DHead.loss_weights: unknown key(s) {sorted(unknown)}; accepted {sorted(weights)}")
+            raise KeyError(f"ThreeDETRHead.loss_weights: unknown key(s) {sorted(unknown)}; accepted {sorted(weights)}")
         self.loss_weights = {**weights, **(loss_weights or {})}
         cls_w = torch.ones(self.num_classes + 1)
         cls_w[-1] = float(no_object_weight)
@@ -121,7 +121,7 @@ class DETR3DHead(nn.Module):
         defaults = dict(score_threshold=0.05, nms_iou_threshold=0.25, max_per_sample=256)
         unknown = set(test_cfg or {}) - set(defaults)
         if unknown:
-            raise KeyError(f"DETR3DHead.test_cfg: unknown key(s) {sorted(unknown)}; accepted {sorted(defaults)}")
+            raise KeyError(f"ThreeDETRHead.test_cfg: unknown key(s) {sorted(unknown)}; accepted {sorted(defaults)}")
         self.test_cfg = {**defaults, **(test_cfg or {})}
 
     # ------------------------------------------------------------------ forward

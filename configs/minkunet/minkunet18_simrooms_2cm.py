@@ -1,4 +1,4 @@
 # MinkUNet18, 2 cm voxels (otherwise as the 5 cm baseline). Attention variants run at 4x voxel stride.
-_base_ = './minkunet18_simroom_5cm.py'
+_base_ = './minkunet18_simrooms_5cm.py'
 
 model = dict(voxel_size=0.02, backbone=dict(attention_stride=4))

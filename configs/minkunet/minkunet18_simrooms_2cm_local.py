@@ -1,6 +1,6 @@
 # MinkUNet18, 2cm voxels, + local (3x3x3 window, the default kernel_size) attention block in the decoder after the 4x-stride stage
 # (thesis 7.4.1: L = 6 layers, c = 256, c_f = 128, 8 heads, relative Fourier positions; lr 1e-3, wd 0.05).
-_base_ = './minkunet18_simroom_2cm.py'
+_base_ = './minkunet18_simrooms_2cm.py'
 
 model = dict(backbone=dict(
     attention=dict(type='AttentionBlock', attention=dict(type='Local'), channels=256, ffn_channels=128,
