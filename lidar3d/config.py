@@ -1,7 +1,9 @@
 """Config files: ``.py`` (module-level variables) and ``.yaml``, with ``_base_`` inheritance.
 
 * ``_base_ = 'path.py'`` or a list of paths, relative to the file; bases merge in order, then the
-  child merges on top (child wins). Dicts merge recursively; any other value is replaced.
+  child merges on top (child wins). Dicts merge recursively; any other value is replaced. A child that
+  assigns a variable its bases use runs them again with its value in that place (dicts merged), so
+  the keys they derive from it follow.
 * ``dict(_delete_=True, ...)`` in a child replaces the base's dict instead of merging into it.
 * ``cfg.merge_from_dotlist(['model.backbone.depth=34', 'train_pipeline.0.type=RandomFlip'])``
   overrides keys; values are parsed as Python literals (``1e-3``, ``[1, 2]``, ``None``), falling back
@@ -111,10 +113,11 @@ def _strip_delete(v: Any) -> Any:
 
 
 class _FileInfo:
-    """What a ``.py`` config file assigns at top level (name -> line) and which names it reads."""
+    """What a ``.py`` config file assigns at top level (name -> line), which names it reads, and which
+    names its imports bind (never config keys)."""
 
-    def __init__(self, path: str, assigned: Dict[str, int], used: Set[str]):
-        self.path, self.assigned, self.used = path, assigned, used
+    def __init__(self, path: str, assigned: Dict[str, int], used: Set[str], imported: Set[str] = frozenset()):
+        self.path, self.assigned, self.used, self.imported = path, assigned, used, set(imported)
 
 
 def _targets(node: ast.AST) -> List[ast.Name]:
@@ -134,7 +137,9 @@ def _analyse(tree: ast.Module, path: str) -> _FileInfo:
             for name in _targets(t):
                 assigned.setdefault(name.id, stmt.lineno)
     used = {n.id for n in ast.walk(tree) if isinstance(n, ast.Name) and isinstance(n.ctx, ast.Load)}
-    return _FileInfo(path, assigned, used)
+    imported = {(a.asname or a.name).split(".")[0] for stmt in tree.body if isinstance(stmt, (ast.Import, ast.ImportFrom))
+                for a in stmt.names}
+    return _FileInfo(path, assigned, used, imported)
 
 
 def _set_existing(node: Any, subpath: str, value: Any) -> Any:
@@ -203,8 +208,8 @@ def _read_file(path: str, links: Optional[Dict[str, List[Tuple[str, Any]]]] = No
                      if os.path.abspath(f.filename) == os.path.abspath(path)]
             where = f", line {lines[-1]}" if lines else ""
             raise ConfigError(f"{path}{where}: {type(err).__name__}: {err}") from err
-        return {k: v for k, v in ns.items()
-                if not k.startswith("__") and not callable(v) and not isinstance(v, type(os))}, info
+        return {k: v for k, v in ns.items() if not k.startswith("__") and not callable(v)
+                and not isinstance(v, type(os)) and k not in info.imported}, info
     if path.endswith((".yaml", ".yml")):
         with open(path) as f:
             try:
@@ -235,12 +240,38 @@ def _load(path: str, stack: tuple, links=None, infos: Optional[List[_FileInfo]] 
     bases = data.pop("_base_", [])
     if isinstance(bases, str):
         bases = [bases]
-    merged: dict = {}
+    paths = []
     for b in bases:
         bpath = os.path.join(os.path.dirname(path), b)
         if not os.path.isfile(bpath):
             raise ConfigError(f"{path}: _base_ file '{b}' not found (looked for {os.path.abspath(bpath)})")
-        merged = _merge(merged, _load(bpath, stack + (path,), links, infos))
+        paths.append(bpath)
+
+    def load_bases(base_links, base_infos):
+        merged: dict = {}
+        for bpath in paths:
+            merged = _merge(merged, _load(bpath, stack + (path,), base_links, base_infos))
+        return merged
+
+    base_infos: List[_FileInfo] = []
+    merged = load_bases(links, base_infos)
+    if info is not None:
+        # a variable of a base that this file assigns again: the bases run again with this file's value
+        # in its place, so the keys they derive from it follow (a child's point_cloud_range reaches the
+        # base's pipelines)
+        used = set().union(*(i.used for i in base_infos)) if base_infos else set()
+        again = {}
+        for n in info.assigned:
+            if n in used and n in data:   # a dict merges into the base's value, as a config key would
+                v = data[n]
+                if isinstance(v, dict) and isinstance(merged.get(n), dict) and not v.get("_delete_", False):
+                    v = _merge(merged[n], v)
+                again[n] = [("", _strip_delete(v))]
+        if again:
+            base_infos = []
+            merged = load_bases({**(links or {}), **again}, base_infos)
+    if infos is not None:
+        infos.extend(base_infos)
     return _merge(merged, data)
 
 

@@ -64,6 +64,16 @@ def test_alias_follows_its_source_and_a_derived_key_changes_alone(tmp_path):
     assert (cfg.val_dataloader.batch_size, cfg.test_dataloader.batch_size) == (2, 5)
 
 
+def test_a_child_variable_reaches_the_keys_its_base_derives():
+    cfg = Config.fromfile(str(REPO / "configs/centerpoint/centerpoint_voxelnet_jrdb_nusgrid.py"))
+    wide = [-51.2, -51.2, -5.0, 51.2, 51.2, 3.0]
+    assert cfg.point_cloud_range == wide and cfg.model.backbone.point_cloud_range == wide
+    for key in ("train_dataloader", "val_dataloader", "test_dataloader"):
+        ranges = [t["point_cloud_range"] for t in cfg[key].dataset.pipeline if "point_cloud_range" in t]
+        assert ranges and all(r == wide for r in ranges), key
+    assert cfg.test_dataloader.dataset.split == "thesis_test"       # the merged val_dataloader, not a part
+
+
 def test_an_override_that_reaches_nothing_is_an_error(tmp_path):
     path = tmp_path / "c.py"
     path.write_text("_unused = 3\n_used = 4\nmodel = dict(type='ToyMLP', hidden=_used)\n")

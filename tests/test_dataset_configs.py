@@ -10,12 +10,13 @@ from lidar3d.config import Config
 from lidar3d.registry import DATASETS, METRICS, TRANSFORMS, build
 
 REPO = Path(__file__).resolve().parents[1]
-NAMES = ["kitti_3d_3class", "nuscenes_10sweeps", "scannet_seg", "scannet_det", "jrdb_3d", "jrdb_2d", "drow"]
+PATHS = [f"_base_/datasets/{n}.py" for n in ("kitti_3d_3class", "nuscenes_10sweeps", "scannet_seg", "scannet_det",
+                                              "jrdb_3d")] + ["lidar2d/drow_t1_jrdb.py", "lidar2d/drow_t1_drow.py"]
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_config_parts_are_registered(name):
-    cfg = Config.fromfile(str(REPO / "configs/_base_/datasets" / f"{name}.py"))
+@pytest.mark.parametrize("path", PATHS)
+def test_config_parts_are_registered(path):
+    cfg = Config.fromfile(str(REPO / "configs" / path))
     for key in ("train_dataloader", "val_dataloader"):
         ds = cfg[key]["dataset"]
         assert ds["type"] in DATASETS

@@ -9,14 +9,3 @@ model = dict(
     head=dict(tasks=None, with_velocity=False, code_weights=[1.0] * 8,
               test_cfg=dict(_delete_=True, max_per_task=300, score_threshold=0.1, nms_type='circle', nms_radius=0.4,
                             post_max_size=200, post_center_range=[-30.0, -30.0, -5.0, 30.0, 30.0, 10.0])))
-train_pipeline = [
-    dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.95, 1.05], seed=0),
-    dict(type='RandomFlip3D', flip_ratio_bev_horizontal=0.5, seed=0),
-    dict(type='PointsRangeFilter', point_cloud_range=point_cloud_range),
-    dict(type='ObjectRangeFilter', point_cloud_range=point_cloud_range),
-    dict(type='PointShuffle', seed=0),
-]
-test_pipeline = [dict(type='PointsRangeFilter', point_cloud_range=point_cloud_range)]
-train_dataloader = dict(dataset=dict(pipeline=train_pipeline))
-val_dataloader = dict(dataset=dict(pipeline=test_pipeline))
-test_dataloader = dict(dataset=dict(pipeline=test_pipeline))

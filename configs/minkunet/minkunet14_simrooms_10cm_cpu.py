@@ -2,22 +2,12 @@
 # Against minkunet18_simrooms_5cm.py: depth 14 (one block per stage), planes 16-32-64-128 | 128-64-48-48
 # and a 16-channel stem (about 1/4 of the widths), 10 cm instead of 5 cm voxels, batch 4, and 1500
 # iterations of OneCycle (lr 1e-2) instead of 600 epochs. Rooms keep the SimRooms 40k points.
-_base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms.py', '../_base_/default_runtime.py']
+_base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms_seg.py', '../_base_/default_runtime.py']
 
 model = dict(voxel_size=0.1,
              backbone=dict(depth=14, planes=(16, 32, 64, 128, 128, 64, 48, 48), init_channels=16))
-seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
-                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink',
-                   'bathtub', 'otherfurniture']
-train_pipeline = [
-    dict(type='RandomRoomCrop', crop_size=6.0, min_points=20000, seed=0),
-    dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.9, 1.1], seed=0),
-    dict(type='PointShuffle', seed=0),
-]
-train_dataloader = dict(batch_size=4, dataset=dict(cache_samples=True, pipeline=train_pipeline))
+train_dataloader = dict(batch_size=4, dataset=dict(cache_samples=True))
 val_dataloader = dict(batch_size=4, dataset=dict(cache_samples=True))
-val_evaluator = dict(type='SegMetric', classes=seg_class_names)
-test_evaluator = val_evaluator
 
 optimizer = dict(type='AdamW', lr=1e-2, weight_decay=0.01)
 scheduler = dict(type='OneCycleLR', pct_start=0.1, div_factor=25.0, final_div_factor=1e3, cycle_momentum=False)

@@ -1,20 +1,10 @@
 # MinkUNet18 on SimRooms (synthetic ScanNet-like rooms), 5 cm voxels: the CNN-only baseline of thesis table 7.1.
 # AdamW + one-cycle, lr 1e-2, weight decay 0.01, 600 epochs, batch 8; random rotation, scaling, cropping.
-_base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms.py', '../_base_/default_runtime.py']
+_base_ = ['../_base_/models/minkunet18.py', '../_base_/datasets/simrooms_seg.py', '../_base_/default_runtime.py']
 
 model = dict(voxel_size=0.05)
-seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
-                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink',
-                   'bathtub', 'otherfurniture']
-train_pipeline = [
-    dict(type='RandomRoomCrop', crop_size=6.0, min_points=20000, seed=0),
-    dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.9, 1.1], seed=0),
-    dict(type='PointShuffle', seed=0),
-]
-train_dataloader = dict(batch_size=8, dataset=dict(pipeline=train_pipeline))
+train_dataloader = dict(batch_size=8)
 val_dataloader = dict(batch_size=4)
-val_evaluator = dict(type='SegMetric', classes=seg_class_names)
-test_evaluator = val_evaluator
 
 optimizer = dict(type='AdamW', lr=1e-2, weight_decay=0.01)
 scheduler = dict(type='OneCycleLR', pct_start=0.1, div_factor=25.0, final_div_factor=1e3, cycle_momentum=False)

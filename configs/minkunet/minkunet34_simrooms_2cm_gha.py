@@ -1,10 +1,4 @@
-# MinkUNet34, 2cm voxels, + Global Hierarchical Attention block in the decoder after the 4x-stride stage
-# (thesis 7.4.1: L = 6 layers, c = 256, c_f = 128, 8 heads, relative Fourier positions; lr 1e-3, wd 0.05).
-_base_ = './minkunet34_simrooms_2cm.py'
-
-model = dict(backbone=dict(
-    attention=dict(type='AttentionBlock', attention=dict(type='GHA'), channels=256, ffn_channels=128,
-                   num_layers=6, num_heads=8, attn_dropout=0.1, ffn_dropout=0.3,
-                   pos_embed=dict(type='FourierRelative')),
-    attention_stride=4))
-optimizer = dict(lr=1e-3, weight_decay=0.05)
+# MinkUNet34 on SimRooms, 2 cm voxels, + the thesis's Global Hierarchical Attention block after the
+# decoder's 4x-stride stage (configs/_base_/attention/minkunet_gha.py).
+_base_ = ['./minkunet34_simrooms_2cm.py', '../_base_/attention/minkunet_gha.py']
+model = dict(backbone=dict(attention_stride=4))   # 2 cm voxels: after the 4x-stride stage

@@ -1,10 +1,3 @@
-# MinkUNet34, 5cm voxels, + local (3x3x3 window, the default kernel_size) attention block in the decoder after the 2x-stride stage
-# (thesis 7.4.1: L = 6 layers, c = 256, c_f = 128, 8 heads, relative Fourier positions; lr 1e-3, wd 0.05).
-_base_ = './minkunet34_simrooms_5cm.py'
-
-model = dict(backbone=dict(
-    attention=dict(type='AttentionBlock', attention=dict(type='Local'), channels=256, ffn_channels=128,
-                   num_layers=6, num_heads=8, attn_dropout=0.1, ffn_dropout=0.3,
-                   pos_embed=dict(type='FourierRelative')),
-    attention_stride=2))
-optimizer = dict(lr=1e-3, weight_decay=0.05)
+# MinkUNet34 on SimRooms, 5 cm voxels, + the thesis's local (3x3x3 window) block after the
+# decoder's 2x-stride stage (configs/_base_/attention/minkunet_local.py).
+_base_ = ['./minkunet34_simrooms_5cm.py', '../_base_/attention/minkunet_local.py']

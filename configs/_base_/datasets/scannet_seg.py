@@ -1,11 +1,10 @@
 # ScanNet v2 semantic segmentation, the 20 benchmark classes (NYU40 mapping), mIoU with per-class IoU.
 # Raw release in data/scannet/{scans,meta_data}; prepare the fast layout with
 #   python tools/create_data.py scannet --root data/scannet
+from lidar3d.datasets.scannet_classes import SEG_CLASSES as _SCANNET_SEG_CLASSES  # the 20 benchmark classes
 dataset_type = 'ScanNetDataset'
 data_root = 'data/scannet/'
-seg_class_names = ['wall', 'floor', 'cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf',
-                   'picture', 'counter', 'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink',
-                   'bathtub', 'otherfurniture']
+seg_class_names = list(_SCANNET_SEG_CLASSES)
 train_pipeline = [
     dict(type='RandomRoomCrop', crop_size=6.0, min_points=20000, seed=0),
     dict(type='GlobalRotScaleTrans', rot_range=[-3.14159265, 3.14159265], scale_ratio_range=[0.9, 1.1], seed=0),

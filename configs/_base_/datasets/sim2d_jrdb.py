@@ -1,11 +1,5 @@
 # Sim2DLaser, JRDB preset (merged 360 deg laser, 1091 beams, 15 Hz): synthetic, generated on the fly.
 # Every frame is labelled (JRDB labels the laser at every point-cloud frame); num_scans=10 for DR-SPAAM.
-dataset_type = 'Sim2DLaser'
-sim2d_common = dict(type=dataset_type, preset='jrdb', seq_len=100, label_every=1, num_scans=1, scan_stride=1,
-                    label_filter='visible', min_points=5, visible_radius=0.5)
-train_dataloader = dict(batch_size=8, num_workers=0, shuffle=True,
-                        dataset=dict(**sim2d_common, split='train', num_samples=4000, seed=0))
-val_dataloader = dict(batch_size=8, num_workers=0, shuffle=False,
-                      dataset=dict(**sim2d_common, split='val', num_samples=500, seed=0))
-test_dataloader = dict(batch_size=8, num_workers=0, shuffle=False,
-                       dataset=dict(**sim2d_common, split='test', num_samples=1000, seed=0))
+# The loaders are sim2d_drow.py's: only the world's settings differ.
+_base_ = './sim2d_drow.py'
+sim2d_common = dict(preset='jrdb', label_every=1)
