@@ -123,3 +123,15 @@ def test_voxel_encoders(mode):
         torch.testing.assert_close(vfe(pts[perm]).features, vfe(pts).features)
     empty = vfe(torch.zeros(0, 6), batch_size=2)
     assert empty.features.shape == (0, 32) and empty.batch_size == 2
+
+
+def test_without_a_range_every_sample_starts_at_its_own_corner():
+    import torch
+    from lidar3d.ops.voxelize import voxelize
+
+    pts = torch.tensor([[0, 10.2, 5.0, 1.0], [0, 10.9, 5.4, 1.0], [1, -3.0, -2.0, 0.0], [1, -2.4, -2.0, 0.1]])
+    v = voxelize(pts, [0.5, 0.5, 0.5], None)
+    assert (v.point2voxel >= 0).all() and v.grid_size is None
+    assert v.coords.tolist() == [[0, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0], [1, 1, 0, 0]]
+    pts[1, 1] = float("nan")                          # non-finite points are still dropped
+    assert voxelize(pts, [0.5, 0.5, 0.5], None).point2voxel[1] == -1

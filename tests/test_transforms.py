@@ -66,12 +66,7 @@ def test_shuffle_range_filter_masks_follow():
         Compose([dict(type="PointsRangeFilter", point_cloud_range=[100, 100, 100, 101, 101, 101])])(_scene())
 
 
-def test_voxelize_and_room_crop_and_scan_subsample():
-    s = Compose([dict(type="Voxelize", voxel_size=[1, 1, 1], point_cloud_range=[-20, -20, -20, 20, 20, 20])])(_scene())
-    assert s["voxel_num_points"].sum() == len(s["points"])
-    v = s["point2voxel"][10]
-    np.testing.assert_allclose(s["voxel_features"][v], s["points"][s["point2voxel"] == v].mean(0), rtol=1e-5)
-    np.testing.assert_array_equal(s["voxel_coords"][v], np.floor(s["points"][10, :3] + 20).astype(int))
+def test_room_crop_and_scan_subsample():
     s = Compose([dict(type="RandomRoomCrop", crop_size=10.0, min_points=10, seed=0)])(_scene())
     assert np.ptp(s["points"][:, 0]) <= 10.0 + 1e-5 and len(s["pts_semantic_mask"]) == len(s["points"])
     scan = dict(scans=np.arange(20.0).reshape(2, 10), scan_angles=np.linspace(-1, 1, 10))

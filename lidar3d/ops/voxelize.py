@@ -3,7 +3,9 @@
 ``dynamic`` mode keeps every point and reduces point features per voxel (mean or max);
 ``hard`` mode keeps at most ``max_points`` points per voxel (in input order) and at most
 ``max_voxels`` voxels per sample (in order of their first point), padded to ``[V, max_points, C]``.
-Points outside ``point_cloud_range`` or with a non-finite value are dropped (``point2voxel = -1``).
+The one out-of-range rule of lidar3d: points outside ``point_cloud_range`` or with a non-finite value
+are dropped (``point2voxel = -1``). Without a range (``point_cloud_range=None``, the segmentor's use)
+each sample's grid starts at the minimum corner of its own points, so no finite point is dropped.
 """
 from __future__ import annotations
 
@@ -23,7 +25,7 @@ class Voxels(NamedTuple):
     features: ``[V, 3 + C]`` mean/max of the points' (x, y, z, features...) (dynamic mode).
     voxels: ``[V, max_points, 3 + C]`` zero-padded points of each voxel (hard mode).
     num_points: int64 ``[V]`` points kept per voxel (both modes).
-    grid_size: (X, Y, Z) voxels spanned by ``point_cloud_range``.
+    grid_size: (X, Y, Z) voxels spanned by ``point_cloud_range`` (None without a range).
     """
     coords: torch.Tensor
     point2voxel: torch.Tensor
@@ -44,13 +46,14 @@ def grid_size(voxel_size: Sequence[float], point_cloud_range: Sequence[float]) -
     return tuple(size)
 
 
-def voxelize(points: torch.Tensor, voxel_size: Sequence[float], point_cloud_range: Sequence[float],
+def voxelize(points: torch.Tensor, voxel_size: Sequence[float], point_cloud_range: Optional[Sequence[float]],
              mode: str = "dynamic", reduce: str = "mean", max_points: int = 32,
              max_voxels: Optional[int] = None) -> Voxels:
     """Voxelise ``points [N, 4 + C]`` = (batch, x, y, z, features...) in metres.
 
-    Voxel ``(x, y, z)`` index = ``floor((p - range_min) / voxel_size)``; voxels are sorted by
-    (batch, x, y, z) in dynamic mode and by (batch, first point) in hard mode.
+    Voxel ``(x, y, z)`` index = ``floor((p - origin) / voxel_size)``, ``origin`` = ``range_min`` or,
+    without a range, the minimum corner of the sample's points; voxels are sorted by (batch, x, y, z) in
+    dynamic mode and by (batch, first point) in hard mode.
     """
     if points.dim() != 2 or points.shape[1] < 4:
         raise ValueError(f"points must be [N, 4 + C] (batch, x, y, z, ...), got shape {tuple(points.shape)}")
@@ -59,14 +62,24 @@ def voxelize(points: torch.Tensor, voxel_size: Sequence[float], point_cloud_rang
     if reduce not in ("mean", "max"):
         raise ValueError(f"voxelize reduce must be 'mean' or 'max', got {reduce!r}")
     device = points.device
-    size = grid_size(voxel_size, point_cloud_range)
     n = points.shape[0]
-    lo = torch.tensor(point_cloud_range[:3], device=device, dtype=points.dtype)
-    vs = torch.tensor(voxel_size, device=device, dtype=points.dtype)
+    vs = torch.as_tensor(voxel_size, device=device, dtype=points.dtype)
     xyz = points[:, 1:4]
-    cell = torch.floor((xyz - lo) / vs)
     finite = torch.isfinite(points).all(1)
-    inside = finite & (cell >= 0).all(1) & (cell < torch.tensor(size, device=device, dtype=points.dtype)).all(1)
+    if point_cloud_range is not None:
+        size = grid_size(voxel_size, point_cloud_range)
+        lo = torch.tensor(point_cloud_range[:3], device=device, dtype=points.dtype)
+        cell = torch.floor((xyz - lo) / vs)
+        inside = finite & (cell >= 0).all(1) & (cell < torch.tensor(size, device=device, dtype=points.dtype)).all(1)
+    else:
+        size = None
+        b = points[:, 0].long()
+        num_samples = int(b.max()) + 1 if n else 0
+        big = torch.full((num_samples, 3), float("inf"), dtype=points.dtype, device=device)
+        lo = big.scatter_reduce(0, b[:, None].expand(-1, 3), torch.where(finite[:, None], xyz, big[0]),
+                                reduce="amin")[b] if n else xyz
+        cell = torch.floor((xyz - lo) / vs)
+        inside = finite
     keep = torch.nonzero(inside).squeeze(1)
     cell = cell[keep].long()
     batch = points[keep, 0].long()

@@ -7,4 +7,3 @@ from . import point_shuffle  # noqa: F401
 from . import random_flip  # noqa: F401
 from . import room_crop  # noqa: F401
 from . import scan_subsample  # noqa: F401
-from . import voxelize  # noqa: F401

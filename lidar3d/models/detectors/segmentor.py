@@ -8,12 +8,13 @@ Two kinds of backbone plug in, told apart by the backbone's ``input_type`` attri
   head on the majority label of each voxel, and at test time gives every point the label of its voxel.
 * ``'points'`` (PointNet++): the batch points go to the backbone as they are; logits are per point.
 
-Voxel coordinates start at each sample's own minimum corner (or at ``point_cloud_range[:3]`` when a
-range is given; points outside it are clamped to the border voxels, so every point gets a label).
+Voxels come from :func:`lidar3d.ops.voxelize` without a range: each sample's grid starts at its own
+minimum corner, so every point lies in a voxel and gets a label. Points beyond a range of interest are
+removed before the model, with the ``PointsRangeFilter`` transform, for labels and predictions alike.
 """
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Optional, Tuple
 
 import torch
 from torch import nn
@@ -21,7 +22,7 @@ from torch import nn
 from ...registry import BACKBONES, HEADS, MODELS, build
 from .input_checks import require_finite_points
 import inspect
-from ...ops.voxel_keys import coord_keys, keys_to_coords
+from ...ops.voxelize import voxelize
 from ...sparse import SparseTensor
 
 
@@ -58,13 +59,11 @@ class Segmentor(nn.Module):
         num_classes: number of semantic classes (labels ``0..K-1``; -1 is unlabelled).
         in_channels: point columns used as input features, x, y, z included (e.g. 6 for xyz + rgb).
         voxel_size: metres, one float or (x, y, z); needed by sparse backbones.
-        point_cloud_range: optional ``(x0, y0, z0, x1, y1, z1)`` metres.
         ignore_index: label that does not count (default -1).
     """
 
     def __init__(self, backbone: dict, head: dict, num_classes: int, in_channels: int = 3,
-                 voxel_size: Optional[Any] = None, point_cloud_range: Optional[Sequence[float]] = None,
-                 ignore_index: int = -1):
+                 voxel_size: Optional[Any] = None, ignore_index: int = -1):
         super().__init__()
         self.num_classes = int(num_classes)
         self.in_channels = int(in_channels)
@@ -89,14 +88,6 @@ class Segmentor(nn.Module):
             self.register_buffer("voxel_size", vs, persistent=False)
         else:
             self.voxel_size = None
-        if point_cloud_range is not None:
-            pcr = torch.as_tensor(point_cloud_range, dtype=torch.float32)
-            if pcr.shape != (6,) or bool((pcr[3:] <= pcr[:3]).any()):
-                raise ValueError(f"Segmentor: point_cloud_range must be (x0, y0, z0, x1, y1, z1) with "
-                                 f"x1 > x0 etc., got {point_cloud_range}")
-            self.register_buffer("point_cloud_range", pcr, persistent=False)
-        else:
-            self.point_cloud_range = None
 
     # ----------------------------------------------------------------------------------------- input
     def _check_points(self, batch: Dict[str, Any]) -> torch.Tensor:
@@ -117,35 +108,15 @@ class Segmentor(nn.Module):
         return int(points[:, 0].max().item()) + 1 if points.shape[0] else 1
 
     def voxelize(self, points: torch.Tensor, batch_size: int) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Quantise ``points [N, 4 + C]`` (batch column first).
+        """Quantise ``points [N, 4 + C]`` (batch column first) with :func:`lidar3d.ops.voxelize`.
 
         Returns:
             coords: int32 ``[V, 4]`` unique (batch, x, y, z) voxel indices, sorted.
             feats: float ``[V, in_channels]`` mean of the point columns in each voxel.
             point2voxel: int64 ``[N]`` row of ``coords`` holding each point.
         """
-
-        b = points[:, 0].long()
-        xyz = points[:, 1:4]
-        if self.point_cloud_range is not None:
-            origin = self.point_cloud_range[:3].to(xyz)[None].expand(xyz.shape[0], 3)
-            hi = ((self.point_cloud_range[3:] - self.point_cloud_range[:3]) / self.voxel_size).ceil().long() - 1
-        else:  # each sample starts at its own minimum corner
-            big = torch.full((batch_size, 3), float("inf"), dtype=xyz.dtype, device=xyz.device)
-            origin = big.scatter_reduce(0, b[:, None].expand(-1, 3), xyz, reduce="amin")[b]
-            hi = None
-        grid = torch.floor((xyz - origin) / self.voxel_size.to(xyz)).long()
-        grid = grid.clamp(min=0)
-        if hi is not None:
-            grid = torch.minimum(grid, hi.to(grid.device))
-        keys, point2voxel = torch.unique(coord_keys(torch.cat([b[:, None], grid], 1)), sorted=True,
-                                         return_inverse=True)
-        coords = keys_to_coords(keys)
-        num = torch.zeros(keys.shape[0], dtype=points.dtype, device=points.device)
-        num.index_add_(0, point2voxel, torch.ones_like(points[:, 0]))
-        feats = torch.zeros(keys.shape[0], self.in_channels, dtype=points.dtype, device=points.device)
-        feats.index_add_(0, point2voxel, points[:, 1:])
-        return coords, feats / num[:, None], point2voxel
+        v = voxelize(points, self.voxel_size.tolist(), None, mode="dynamic", reduce="mean")
+        return v.coords, v.features, v.point2voxel
 
     # --------------------------------------------------------------------------------------- forward
     def _logits(self, batch: Dict[str, Any]) -> Tuple[torch.Tensor, Optional[torch.Tensor], torch.Tensor]:
