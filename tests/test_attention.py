@@ -44,7 +44,7 @@ def point_tokens(sizes, channels=16, seed=0, scale=2.0):
 
 
 def subset(tokens, rows):
-    return Tokens(tokens.feats[rows], tokens.pos[rows], tokens.batch[rows],
+    return Tokens(tokens.features[rows], tokens.pos[rows], tokens.batch[rows],
                   None if tokens.grid is None else tokens.grid[rows])
 
 
@@ -90,16 +90,16 @@ def test_kernel_gradcheck_with_dropout():
 def test_gha_equals_full_when_one_neighbourhood_holds_each_sample():
     # voxels: each sample fits in a 2x2x2 cube, so every 3x3x3 window holds the whole sample
     tok = voxel_tokens([[[0, 0, 0], [1, 0, 0], [0, 1, 1], [1, 1, 1], [0, 0, 1]], [[5, 5, 5], [6, 5, 5], [5, 6, 5]]])
-    full = make_block("Full")(tok).feats
+    full = make_block("Full")(tok).features
     gha_block = make_block("GHA")
     assert len(gha_block.build_topology(tok)) == 1
-    torch.testing.assert_close(gha_block(tok).feats, full, atol=1e-5, rtol=0)
+    torch.testing.assert_close(gha_block(tok).features, full, atol=1e-5, rtol=0)
     # points: every sample has at most k tokens
     tok = point_tokens([6, 4])
-    full = make_block("Full")(tok).feats
+    full = make_block("Full")(tok).features
     gha_block = make_block(dict(type="GHA", k=6))
     assert len(gha_block.build_topology(tok)) == 1
-    torch.testing.assert_close(gha_block(tok).feats, full, atol=1e-5, rtol=0)
+    torch.testing.assert_close(gha_block(tok).features, full, atol=1e-5, rtol=0)
 
 
 def test_four_point_example_matches_closed_form():
@@ -219,12 +219,12 @@ def test_gha_truncated_to_level_zero_equals_local(flavour):
         tok = voxel_tokens([random_voxel_grid(40, 6, seed=7), random_voxel_grid(30, 6, seed=8)])
     else:
         tok = point_tokens([40, 25])
-    local = make_block(dict(type="Local", k=6))(tok).feats
+    local = make_block(dict(type="Local", k=6))(tok).features
     truncated_block = make_block(dict(type="GHA", k=6, max_levels=1))
     full_gha = make_block(dict(type="GHA", k=6))
     assert len(full_gha.build_topology(tok)) > 1
-    torch.testing.assert_close(truncated_block(tok).feats, local, atol=1e-12, rtol=0)
-    assert (full_gha(tok).feats - local).abs().max() > 1e-6   # the coarse levels do contribute
+    torch.testing.assert_close(truncated_block(tok).features, local, atol=1e-12, rtol=0)
+    assert (full_gha(tok).features - local).abs().max() > 1e-6   # the coarse levels do contribute
 
 
 # --------------------------------------------------------------------------- invariances
@@ -240,9 +240,9 @@ def test_permutation_equivariance(att, flavour):
     if att == "BigBird":
         cfg.update(num_global=3, num_random=4, k=5)
     block = make_block(cfg)
-    out = block(tok).feats
+    out = block(tok).features
     perm = torch.randperm(len(tok), generator=torch.Generator().manual_seed(11))
-    torch.testing.assert_close(block(subset(tok, perm)).feats, out[perm], atol=1e-10, rtol=0)
+    torch.testing.assert_close(block(subset(tok, perm)).features, out[perm], atol=1e-10, rtol=0)
 
 
 @pytest.mark.parametrize("flavour", ["voxel", "point"])
@@ -258,13 +258,13 @@ def test_no_cross_sample_leakage(att, flavour):
     if att == "BigBird":
         cfg.update(num_global=3, num_random=4, k=5)
     block = make_block(cfg)
-    both = block(tok).feats
+    both = block(tok).features
     first = (tok.batch == 0).nonzero().squeeze(1)
-    alone = block(subset(tok, first)).feats
+    alone = block(subset(tok, first)).features
     torch.testing.assert_close(both[first], alone, atol=1e-10, rtol=0)
-    changed = Tokens(tok.feats.clone(), tok.pos, tok.batch, tok.grid)
-    changed.feats[tok.batch == 1] += 5.0
-    torch.testing.assert_close(block(changed).feats[first], both[first], atol=1e-10, rtol=0)
+    changed = Tokens(tok.features.clone(), tok.pos, tok.batch, tok.grid)
+    changed.features[tok.batch == 1] += 5.0
+    torch.testing.assert_close(block(changed).features[first], both[first], atol=1e-10, rtol=0)
 
 
 @pytest.mark.parametrize("flavour", ["voxel", "point"])
@@ -278,7 +278,7 @@ def test_gha_block_gradcheck(flavour):
     assert len(topo) >= 2
     codes = [block.pos_embed.encode(p) for p in topo.positions]
     layer = block.layers[0]
-    x = tok.feats.clone().requires_grad_(True)
+    x = tok.features.clone().requires_grad_(True)
     # the attention sub-layer (qkv projection, relative Fourier embedding, all GHA levels, output
     # projection); the FFN's ReLU kinks would make finite differences of the whole layer unreliable
     assert torch.autograd.gradcheck(lambda f: layer._attention(f, block.attention, block.pos_embed, topo, codes),
@@ -377,10 +377,10 @@ def test_every_attention_and_embedding_builds_and_trains(att, pos):
     tok = voxel_tokens([random_voxel_grid(30, 5, seed=19)], channels=12)
     block = make_block(att, channels=16, pos=dict(type=pos), in_channels=12).train()
     assert block.out_channels == 12
-    x = tok.feats.clone().requires_grad_(True)
+    x = tok.features.clone().requires_grad_(True)
     out = block(tok.replace(x))
-    assert out.feats.shape == (30, 12) and torch.isfinite(out.feats).all()
-    out.feats.pow(2).sum().backward()
+    assert out.features.shape == (30, 12) and torch.isfinite(out.features).all()
+    out.features.pow(2).sum().backward()
     assert torch.isfinite(x.grad).all() and x.grad.abs().sum() > 0
     assert all(p.grad is not None for p in block.layers[0].qkv.parameters())
 
@@ -432,6 +432,6 @@ def test_clear_errors():
 
 def test_full_sdpa_path_equals_explicit_softmax():
     tok = point_tokens([20, 9])
-    explicit = make_block("Full")(tok).feats
-    fused = make_block(dict(type="Full", use_sdpa=True))(tok).feats
+    explicit = make_block("Full")(tok).features
+    fused = make_block(dict(type="Full", use_sdpa=True))(tok).features
     torch.testing.assert_close(fused, explicit, atol=1e-10, rtol=0)

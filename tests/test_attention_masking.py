@@ -70,7 +70,7 @@ def test_per_layer_radii_and_validation():
         torch.manual_seed(3)
         b = build(dict(type="AttentionBlock", attention=dict(type="Full", mask_radius=radius), channels=8,
                        ffn_channels=8, num_layers=2, num_heads=2, pos_embed=None), ATTENTION).eval()
-        return b(tokens).feats
+        return b(tokens).features
 
     assert torch.allclose(block([0.5, None]), block([0.5, 100.0]), atol=1e-6)
     assert not torch.allclose(block([0.5, None]), block([0.5, 0.5]), atol=1e-4)

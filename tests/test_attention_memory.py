@@ -25,7 +25,7 @@ def saved_bytes(block, tokens, device):
     if device == "meta":
         block = copy.deepcopy(block).to("meta")
         topology = topology.to("meta")
-        tokens = Tokens(torch.empty(tokens.feats.shape, device="meta"), tokens.pos.to("meta"),
+        tokens = Tokens(torch.empty(tokens.features.shape, device="meta"), tokens.pos.to("meta"),
                         tokens.batch.to("meta"))
     with SavedTensorBytes() as counter:
         block(tokens, topology)

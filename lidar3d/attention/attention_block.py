@@ -108,8 +108,8 @@ class AttentionBlock(nn.Module):
         if tokens.channels != self.in_channels:
             raise ValueError(f"AttentionBlock expects {self.in_channels} input channels, got {tokens.channels}")
         if len(tokens) == 0:
-            return tokens.replace(tokens.feats)
-        x = tokens.feats if self.proj_in is None else self.proj_in(tokens.feats)
+            return tokens.replace(tokens.features)
+        x = tokens.features if self.proj_in is None else self.proj_in(tokens.features)
         if topology is None:
             topology = self.build_topology(tokens)
         codes = [self.pos_embed.encode(p) for p in topology.positions]

@@ -12,23 +12,23 @@ import torch
 
 
 class Tokens:
-    """``feats [N, C]``, ``pos float [N, 3]`` metres, ``batch Long [N]``, ``grid Int [N, 3]`` or None.
+    """``features [N, C]`` (the name SparseTensor uses too), ``pos float [N, 3]`` metres, ``batch Long [N]``, ``grid Int [N, 3]`` or None.
 
     ``stride`` is the voxel stride of ``grid`` relative to the input voxel size (kept so that a block
     can hand its output back to a SparseTensor at the same resolution).
     """
 
-    def __init__(self, feats: torch.Tensor, pos: torch.Tensor, batch: Optional[torch.Tensor] = None,
+    def __init__(self, features: torch.Tensor, pos: torch.Tensor, batch: Optional[torch.Tensor] = None,
                  grid: Optional[torch.Tensor] = None, stride: Union[int, Sequence[int]] = 1):
-        if feats.dim() != 2:
-            raise ValueError(f"Tokens.feats must be [N, C], got shape {tuple(feats.shape)}")
-        n = feats.shape[0]
+        if features.dim() != 2:
+            raise ValueError(f"Tokens.features must be [N, C], got shape {tuple(features.shape)}")
+        n = features.shape[0]
         if pos.shape != (n, 3):
             raise ValueError(f"Tokens.pos must be [N={n}, 3] metres, got shape {tuple(pos.shape)}")
         if not pos.dtype.is_floating_point:
             raise TypeError(f"Tokens.pos must be a float tensor (metres), got {pos.dtype}")
         if batch is None:
-            batch = torch.zeros(n, dtype=torch.long, device=feats.device)
+            batch = torch.zeros(n, dtype=torch.long, device=features.device)
         if batch.shape != (n,):
             raise ValueError(f"Tokens.batch must be [N={n}], got shape {tuple(batch.shape)}")
         if grid is not None:
@@ -36,7 +36,7 @@ class Tokens:
                 raise ValueError(f"Tokens.grid must be [N={n}, 3] integer voxel coords, got {tuple(grid.shape)}")
             if grid.dtype.is_floating_point:
                 raise TypeError(f"Tokens.grid must be an integer tensor, got {grid.dtype}")
-        self.feats = feats
+        self.features = features
         self.pos = pos
         self.batch = batch.long()
         self.grid = grid
@@ -44,7 +44,7 @@ class Tokens:
         self.sparse = None  # the SparseTensor these voxel tokens came from (its kernel maps are reused)
 
     def __len__(self) -> int:
-        return self.feats.shape[0]
+        return self.features.shape[0]
 
     def __repr__(self) -> str:
         kind = "voxel" if self.is_voxel else "point"
@@ -53,7 +53,7 @@ class Tokens:
 
     @property
     def channels(self) -> int:
-        return self.feats.shape[1]
+        return self.features.shape[1]
 
     @property
     def is_voxel(self) -> bool:
@@ -65,13 +65,13 @@ class Tokens:
 
     @property
     def device(self) -> torch.device:
-        return self.feats.device
+        return self.features.device
 
-    def replace(self, feats: torch.Tensor) -> "Tokens":
+    def replace(self, features: torch.Tensor) -> "Tokens":
         """Same tokens (positions, batch, grid, source SparseTensor) with new features ``[N, C']``."""
-        if feats.shape[0] != len(self):
-            raise ValueError(f"Tokens.replace: got {feats.shape[0]} rows for {len(self)} tokens")
-        out = Tokens(feats, self.pos, self.batch, self.grid, self.stride)
+        if features.shape[0] != len(self):
+            raise ValueError(f"Tokens.replace: got {features.shape[0]} rows for {len(self)} tokens")
+        out = Tokens(features, self.pos, self.batch, self.grid, self.stride)
         out.sparse = self.sparse
         return out
 
@@ -82,9 +82,9 @@ class Tokens:
         return torch.cat([self.batch.unsqueeze(1).to(self.grid.dtype), self.grid], 1).int()
 
     @classmethod
-    def from_points(cls, xyz: torch.Tensor, feats: torch.Tensor, batch: Optional[torch.Tensor] = None) -> "Tokens":
-        """Point tokens from coordinates ``xyz [N, 3]`` (metres), ``feats [N, C]``, ``batch [N]``."""
-        return cls(feats, xyz, batch, None, 1)
+    def from_points(cls, xyz: torch.Tensor, features: torch.Tensor, batch: Optional[torch.Tensor] = None) -> "Tokens":
+        """Point tokens from coordinates ``xyz [N, 3]`` (metres), ``features [N, C]``, ``batch [N]``."""
+        return cls(features, xyz, batch, None, 1)
 
     @classmethod
     def from_sparse(cls, st, voxel_size: Union[float, Sequence[float]], origin: Union[float, Sequence[float]] = 0.0
@@ -97,17 +97,17 @@ class Tokens:
         (e.g. the point-cloud-range minimum).
         """
         coords = st.coords
-        feats = st.features
+        features = st.features
         stride = getattr(st, "stride", 1)
         s = torch.as_tensor(stride if not isinstance(stride, int) else [stride] * 3,
-                            dtype=feats.dtype, device=feats.device)
+                            dtype=features.dtype, device=features.device)
         vs = torch.as_tensor(voxel_size if not isinstance(voxel_size, (int, float)) else [voxel_size] * 3,
-                             dtype=feats.dtype, device=feats.device)
+                             dtype=features.dtype, device=features.device)
         org = torch.as_tensor(origin if not isinstance(origin, (int, float)) else [origin] * 3,
-                              dtype=feats.dtype, device=feats.device)
+                              dtype=features.dtype, device=features.device)
         grid = coords[:, 1:].int()
-        pos = org + (grid.to(feats.dtype) + 0.5) * vs * s
-        tokens = cls(feats, pos, coords[:, 0].long(), grid, stride)
+        pos = org + (grid.to(features.dtype) + 0.5) * vs * s
+        tokens = cls(features, pos, coords[:, 0].long(), grid, stride)
         tokens.sparse = st
         return tokens
 
@@ -118,4 +118,4 @@ class Tokens:
         if like is None:
             raise ValueError("Tokens.to_sparse needs a SparseTensor to copy coordinates from "
                              "(these tokens were not made with Tokens.from_sparse)")
-        return like.replace_feature(self.feats)
+        return like.replace_feature(self.features)

@@ -53,7 +53,7 @@ def _block(att, args, device):
 def _saved_bytes_meta(block, tokens, topology) -> int:
     from lidar3d.attention import Tokens
     meta_block = copy.deepcopy(block).to("meta")
-    meta_tokens = Tokens(torch.empty(tokens.feats.shape, device="meta"), tokens.pos.to("meta"),
+    meta_tokens = Tokens(torch.empty(tokens.features.shape, device="meta"), tokens.pos.to("meta"),
                          tokens.batch.to("meta"))
     with SavedTensorBytes() as counter:
         meta_block(meta_tokens, topology.to("meta"))
@@ -68,7 +68,7 @@ def _full_bytes_estimate(args, n) -> float:
 def _time_step(block, tokens, device, repeat, warmup=1):
     def step():
         out = block(tokens)
-        out.feats.sum().backward()
+        out.features.sum().backward()
         block.zero_grad(set_to_none=True)
 
     for _ in range(warmup):

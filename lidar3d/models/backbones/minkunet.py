@@ -141,7 +141,7 @@ class MinkUNet(nn.Module):
 
     def _attend(self, x):
         tokens = Tokens.from_sparse(x, self.voxel_size)
-        return x.replace_feature(self.attention(tokens).feats)
+        return x.replace_feature(self.attention(tokens).features)
 
     def forward(self, x):
         """``SparseTensor`` (stride 1, ``[N, in_channels]``) -> SparseTensor on the same rows, ``[N, out_channels]``."""

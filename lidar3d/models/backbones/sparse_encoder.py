@@ -96,7 +96,7 @@ class SparseEncoder(nn.Module):
         if self.attention is not None and x.num_voxels:
 
             origin = 0.0 if self.point_cloud_range is None else list(self.point_cloud_range[:3])
-            x = x.replace_feature(self.attention(Tokens.from_sparse(x, self.voxel_size, origin)).feats)
+            x = x.replace_feature(self.attention(Tokens.from_sparse(x, self.voxel_size, origin)).features)
         x = self.conv_out(x)
         return x.to_bev(self.out_shape)
 

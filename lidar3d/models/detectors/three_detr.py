@@ -96,11 +96,11 @@ class ThreeDETR(nn.Module):
         tokens = self.encoder(Tokens.from_points(xyz, f, ids))
         if self.pooling is not None:
             counts = torch.bincount(ids, minlength=bsz)
-            rows, f = self.pooling(xyz, tokens.feats, ids, counts)
+            rows, f = self.pooling(xyz, tokens.features, ids, counts)
             xyz, ids = xyz[rows], ids[rows]
             tokens = self.encoder_after_pooling(Tokens.from_points(xyz, f, ids))
         m = xyz.shape[0] // bsz
-        return xyz.view(bsz, m, 3), tokens.feats.view(bsz, m, -1)
+        return xyz.view(bsz, m, 3), tokens.features.view(bsz, m, -1)
 
     # ------------------------------------------------------------------ model contract
     def loss(self, batch: Dict[str, Any]) -> Dict[str, torch.Tensor]:
