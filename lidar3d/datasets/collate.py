@@ -1,6 +1,8 @@
 """Batch collation (the batch contract of docs/architecture.md): points concatenated with a leading batch column.
 
-``points [N_i, 3 + C]`` per sample becomes ``points [sum N_i, 4 + C]`` (batch, x, y, z, ...).
+``points [N_i, 3 + C]`` per sample becomes ``points [sum N_i, 4 + C]`` (batch, x, y, z, ...), and
+``offsets int64 [B + 1]`` gives where each sample's rows start (sample i is rows
+``offsets[i]:offsets[i + 1]``); ``batch_size`` is the number of samples.
 Per-point arrays listed in ``POINTWISE_KEYS`` are concatenated in the same order. Arrays of the same
 shape in every sample (``scans``, images, voxel grids) are stacked; everything else (boxes, labels,
 meta) stays a list with one entry per sample.
@@ -36,6 +38,7 @@ def collate(samples: List[Dict[str, Any]]) -> Dict[str, Any]:
                 v = torch.as_tensor(v, dtype=torch.float32)
                 cols.append(torch.cat([torch.full((v.shape[0], 1), float(i), dtype=v.dtype), v], dim=1))
             batch["points"] = torch.cat(cols, dim=0)
+            batch["offsets"] = torch.tensor([0] + [len(c) for c in cols], dtype=torch.long).cumsum(0)
         elif key in POINTWISE_KEYS:
             batch[key] = torch.cat([torch.as_tensor(v) for v in values], dim=0)
         elif key in LIST_KEYS:

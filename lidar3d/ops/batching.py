@@ -1,4 +1,9 @@
-"""Helpers to run a point op per batch sample: default batch ids and contiguous per-sample ranges."""
+"""Batch helpers: how many samples a batch holds, default batch ids, contiguous per-sample ranges.
+
+A collated batch states its size (``batch['batch_size']``, set by ``collate``); code that only has
+batch ids infers it with :func:`infer_batch_size` (the largest id + 1; 0 for no rows) and
+:func:`batch_size_of` reads it from a batch dict (a batch holds at least one sample).
+"""
 from __future__ import annotations
 
 from typing import List, Optional, Tuple
@@ -26,3 +31,18 @@ def group_by_batch(batch: torch.Tensor, num_batches: int) -> Tuple[torch.Tensor,
 def num_batches(*batches: torch.Tensor) -> int:
     top = [int(b.max().item()) + 1 for b in batches if b.numel()]
     return max(top) if top else 0
+
+
+def infer_batch_size(batch_ids: torch.Tensor, batch_size: Optional[int] = None) -> int:
+    """``batch_size`` when given, else the largest batch id + 1 (0 when there are no rows)."""
+    if batch_size is not None:
+        return int(batch_size)
+    return int(batch_ids.max().item()) + 1 if batch_ids.numel() else 0
+
+
+def batch_size_of(batch: dict) -> int:
+    """The number of samples of a collated batch dict: ``batch['batch_size']``, or inferred from the
+    points' batch column for a hand-made dict (at least 1: a batch of one empty scan is one sample)."""
+    if "batch_size" in batch:
+        return int(batch["batch_size"])
+    return max(infer_batch_size(batch["points"][:, 0]), 1)

@@ -10,6 +10,7 @@ from .kernel_map import build_submanifold_map
 from .kernel_map_cache import KernelMapCache
 from .dense import sparse_to_dense
 from .dense import sparse_to_bev
+from ..ops.batching import infer_batch_size
 
 
 class SparseTensor:
@@ -44,9 +45,7 @@ class SparseTensor:
         self.coords = coords if coords.dtype == torch.int32 else coords.int()
         self.stride: Tuple[int, int, int] = triple(stride, "stride")
         self.cache = cache
-        if batch_size is None:
-            batch_size = int(self.coords[:, 0].max().item()) + 1 if self.coords.shape[0] else 0
-        self.batch_size = int(batch_size)
+        self.batch_size = infer_batch_size(self.coords[:, 0], batch_size)
         self.spatial_shape = tuple(int(s) for s in spatial_shape) if spatial_shape is not None else None
 
     def __repr__(self) -> str:

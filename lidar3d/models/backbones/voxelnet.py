@@ -13,6 +13,7 @@ from torch import nn
 
 from ...registry import BACKBONES, NECKS, build
 from ...ops.voxelize import grid_size
+from ...ops.batching import infer_batch_size
 
 
 @BACKBONES.register()
@@ -65,8 +66,7 @@ class VoxelNet(nn.Module):
         self.out_stride = self.middle_encoder.bev_stride * stride[-1]
 
     def forward(self, points: torch.Tensor, batch_size: Optional[int] = None) -> torch.Tensor:
-        if batch_size is None:
-            batch_size = int(points[:, 0].max().item()) + 1 if points.shape[0] else 1
+        batch_size = max(infer_batch_size(points[:, 0], batch_size), 1)   # one BEV map even for no points
         voxels = self.voxel_encoder(points, batch_size)
         bev = self.middle_encoder(voxels)
         feats = self.backbone(bev)

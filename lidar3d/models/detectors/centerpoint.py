@@ -19,6 +19,7 @@ from torch import nn
 
 from ...registry import BACKBONES, HEADS, MODELS, NECKS, build
 from .input_checks import batch_points
+from ...ops.batching import batch_size_of
 
 
 def _build_with_known(cfg: dict, registry, **defaults):
@@ -77,8 +78,7 @@ class CenterPoint(nn.Module):
     def extract_bev(self, batch: Dict[str, Any]) -> torch.Tensor:
         """BEV features ``[B, C, H, W]`` for the head."""
         pts = self._points(batch)
-        bsz = int(batch.get("batch_size", int(pts[:, 0].max()) + 1 if pts.shape[0] else 1))
-        x = self.backbone(pts, bsz)
+        x = self.backbone(pts, batch_size_of(batch))
         if self.neck is not None:
             x = self.neck(x)
         elif isinstance(x, (list, tuple)):

@@ -22,6 +22,7 @@ from torch import nn
 from ...registry import BACKBONES, HEADS, MODELS, build
 from .input_checks import require_finite_points
 import inspect
+from ...ops.batching import batch_size_of
 from ...ops.voxelize import voxelize
 from ...sparse import SparseTensor
 
@@ -101,12 +102,6 @@ class Segmentor(nn.Module):
                              f"but the model was built with in_channels={self.in_channels}")
         return require_finite_points(points, "Segmentor")
 
-    @staticmethod
-    def _batch_size(batch: Dict[str, Any], points: torch.Tensor) -> int:
-        if "batch_size" in batch:
-            return int(batch["batch_size"])
-        return int(points[:, 0].max().item()) + 1 if points.shape[0] else 1
-
     def voxelize(self, points: torch.Tensor, batch_size: int) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Quantise ``points [N, 4 + C]`` (batch column first) with :func:`lidar3d.ops.voxelize`.
 
@@ -122,7 +117,7 @@ class Segmentor(nn.Module):
     def _logits(self, batch: Dict[str, Any]) -> Tuple[torch.Tensor, Optional[torch.Tensor], torch.Tensor]:
         """Per-voxel (sparse) or per-point logits, the point -> voxel map (or None), and the points."""
         points = self._check_points(batch)
-        batch_size = self._batch_size(batch, points)
+        batch_size = batch_size_of(batch)
         if self.input_type == "points":
             feats = self.backbone.forward_points(points, batch_size) if points.shape[0] else \
                 points.new_zeros((0, self.backbone.out_channels))
@@ -165,8 +160,9 @@ class Segmentor(nn.Module):
         logits, point2voxel, points = self._logits(batch)
         point_logits = logits if point2voxel is None else logits[point2voxel]
         labels = point_logits.argmax(1)
-        batch_size = self._batch_size(batch, points)
-        counts = torch.bincount(points[:, 0].long(), minlength=batch_size)[:batch_size].tolist()
+        batch_size = batch_size_of(batch)
+        counts = torch.diff(batch["offsets"]).tolist() if "offsets" in batch else \
+            torch.bincount(points[:, 0].long(), minlength=batch_size)[:batch_size].tolist()
         out = []
         for lab, lg in zip(labels.split(counts), point_logits.split(counts)):
             pred = dict(pts_semantic_mask=lab.cpu())

@@ -21,6 +21,7 @@ from ...registry import ATTENTION, HEADS, MODELS, build
 from .input_checks import batch_points
 from ..backbones.pointnet2 import SetAbstraction
 from ...attention import Tokens
+from ...ops.batching import batch_size_of
 
 
 @MODELS.register()
@@ -84,7 +85,7 @@ class ThreeDETR(nn.Module):
         """Encoder tokens as dense ``xyz [B, M, 3]``, ``feats [B, M, C]``."""
 
         pts = self._points(batch)
-        bsz = int(batch.get("batch_size", int(pts[:, 0].max()) + 1 if pts.shape[0] else 1))
+        bsz = batch_size_of(batch)
         ids = pts[:, 0].long()
         counts = torch.bincount(ids, minlength=bsz)
         if bool((counts == 0).any()):

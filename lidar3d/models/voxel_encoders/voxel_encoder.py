@@ -22,6 +22,7 @@ from ...ops.voxelize import voxelize
 from ...registry import BACKBONES
 from ...sparse.modules import _batch_norm_features
 from ...sparse.sparse_tensor import SparseTensor
+from ...ops.batching import infer_batch_size
 
 
 class _VoxelEncoderBase(nn.Module):
@@ -47,9 +48,8 @@ class _VoxelEncoderBase(nn.Module):
         return res, kept, res.point2voxel[kept]
 
     def _output(self, feats, res, points, batch_size):
-        if batch_size is None:
-            batch_size = int(points[:, 0].max().item()) + 1 if points.shape[0] else 0
-        return SparseTensor(feats, res.coords, 1, batch_size=batch_size, spatial_shape=res.grid_size)
+        return SparseTensor(feats, res.coords, 1, batch_size=infer_batch_size(points[:, 0], batch_size),
+                            spatial_shape=res.grid_size)
 
 
 @BACKBONES.register()
