@@ -9,8 +9,8 @@ the tokens came from a SparseTensor.
 Stopping rule, per sample: a sample stops at the first level where every one of its tokens lies in
 every other's window (per-axis extent <= the window radius), i.e. its local attention at that level is
 already exact softmax over the whole sample. Coarsening further would only add the same keys again.
-This is the issue's "until every sample has one token left" without the redundant last levels, and it
-makes GHA equal full attention when level 0 already holds the whole sample in one neighbourhood.
+This is the thesis's "until one token is left" without the redundant last levels, and it makes GHA
+equal full attention when level 0 already holds the whole sample in one neighbourhood.
 """
 from __future__ import annotations
 

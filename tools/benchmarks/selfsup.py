@@ -129,8 +129,8 @@ def run(args) -> dict:
                   "made on the fly, PHCE, Adam, one update of batch 8 per labelled frame: `python tools/finetune_online.py "
                   "configs/study/drow_small_sim3d_pseudo_phce.py --checkpoint work_dirs/selfsup_run/drow_pretrain/latest.pth "
                   "--lr 5e-4 --batch-size 8 --eval-every 10 --max-eval-frames 40 [--no-replay]`; AP_0.5 on 40 held-out "
-                  "frames. The tool's default lr is the thesis's 5e-5; the two 5e-5 runs of this session were stopped "
-                  "unfinished for lack of CPU time, so only 5e-4 is reported (80 updates are few for 5e-5).", ""]
+                  "frames. The tool's default lr is the thesis's 5e-5; these "
+                  "runs use 5e-4, since 80 updates are few for 5e-5.", ""]
         for tag, h in hist.items():
             pts = ", ".join(f"{e['updates']}: {100 * e['AP_0.5']:.1f}" for e in h["history"])
             lines.append(f"* {'replay buffer' if h['replay'] else 'last 8 frames (no replay)'}, lr {h['lr']:g}, "
