@@ -1,4 +1,5 @@
-# `make demo`: a small DROW person detector trained on synthetic 2D laser scans (Sim2DLaser, DROW
+# A seconds-long DROW person detector (the getting-started example; `make demo` trains
+# configs/lidar2d/dr_spaam_rt_sim2d.py instead): a small DROW trained on synthetic 2D laser scans (Sim2DLaser, DROW
 # preset: 450 beams over 224.5 deg), evaluated with distance AP (a detection within 0.3 / 0.5 m of a
 # person is a true positive). Small channels, few scans and cropped training scans keep it short on a
 # CPU; it is a real (if brief) training run, not a tuned model: see configs/lidar2d for those.

@@ -1,5 +1,5 @@
-# PointNet++ (SSG) semantic segmentation on ScanNet v2 (20 classes), room crops of 1.5 m in MMDetection3D;
-# here RandomRoomCrop of 3 m; mIoU on the full validation scenes.
+# PointNet++ (SSG) semantic segmentation on ScanNet v2 (20 classes); training crops are the ScanNet base's
+# 6 m RandomRoomCrop (MMDetection3D uses 1.5 m blocks); mIoU on the full validation scenes.
 _base_ = ['../_base_/models/pointnet2_seg_ssg.py', '../_base_/datasets/scannet_seg.py', '../_base_/default_runtime.py']
 
 optimizer = dict(type='AdamW', lr=1e-3, weight_decay=0.01)
