@@ -49,7 +49,7 @@ def main(argv=None):
     args = parse_args(argv)
     from lidar3d.config import Config
     from lidar3d.engine import Runner
-    from lidar3d.engine.dist import is_main_process
+    from lidar3d.utils.dist import is_main_process
 
     cfg = Config.fromfile(args.config)
     cfg.merge_from_dotlist(args.cfg_options)

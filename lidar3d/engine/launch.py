@@ -13,7 +13,7 @@ from typing import Callable, Optional
 
 import torch
 
-from .dist import launched_by_torchrun
+from ..utils.dist import launched_by_torchrun
 import sys
 
 

@@ -35,7 +35,7 @@ from ..config_types import check_keys_types
 from ..datasets.collate import collate, move_to
 from ..models.contract import Model
 from ..registry import DATASETS, HOOKS, METRICS, MODELS, build
-from . import dist
+from ..utils import dist
 from .checkpoint import find_latest, load_checkpoint, load_model_weights, plain, remove_stale_temporaries
 from .hooks import CheckpointHook, EvalHook, Hook, LoggerHook, LRSchedulerHook
 from .optimizers import build_optimizer

@@ -44,7 +44,7 @@ from .laser2d_result_writer import write_laser2d_results
 from .nuscenes_result_writer import predictions_to_nuscenes_records
 from .seg_result_writer import write_label_file
 from ..datasets.scannet_classes import benchmark_to_nyu40
-from ..engine.dist import is_main_process
+from ..utils.dist import is_main_process
 from .nuscenes_result_writer import write_nuscenes_results
 
 LASER_VISIBLE_POINTS = 5       # a JRDB person is visible to the laser with >= 5 points within 0.5 m

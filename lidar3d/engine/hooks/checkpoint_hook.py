@@ -19,7 +19,7 @@ from typing import List, Optional
 
 from ...registry import HOOKS
 from ..checkpoint import save_checkpoint
-from ..dist import is_main_process
+from ...utils.dist import is_main_process
 from .hook import Hook
 
 

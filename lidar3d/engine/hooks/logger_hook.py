@@ -19,7 +19,7 @@ from collections import defaultdict
 from typing import Dict, Optional
 
 from ...registry import HOOKS
-from ..dist import is_main_process
+from ...utils.dist import is_main_process
 from ...utils.progress import Progress
 from .hook import Hook
 from ...utils import strict_json
