@@ -1,7 +1,6 @@
 # ScanNet v2 3D detection, the 18 benchmark classes with axis-aligned boxes, mAP@0.25 and mAP@0.5.
 # Prepare with: python tools/create_data.py scannet --root data/scannet
-dataset_type = 'ScanNetDataset'
-data_root = 'data/scannet/'
+_base_ = './scannet.py'
 class_names = ['cabinet', 'bed', 'chair', 'sofa', 'table', 'door', 'window', 'bookshelf', 'picture', 'counter',
                'desk', 'curtain', 'refrigerator', 'showercurtain', 'toilet', 'sink', 'bathtub', 'garbagebin']
 train_pipeline = [
@@ -10,10 +9,5 @@ train_pipeline = [
     dict(type='GlobalRotScaleTrans', rot_range=[0.0, 0.0], scale_ratio_range=[0.9, 1.1], seed=0),
     dict(type='PointShuffle', seed=0),
 ]
-train_dataloader = dict(batch_size=8, num_workers=4, shuffle=True,
-                        dataset=dict(type=dataset_type, data_root=data_root, split='train', pipeline=train_pipeline))
-val_dataloader = dict(batch_size=1, num_workers=2, shuffle=False,
-                      dataset=dict(type=dataset_type, data_root=data_root, split='val', test_mode=True))
-test_dataloader = val_dataloader
 val_evaluator = dict(type='ScanNetDetMetric', class_names=class_names, iou_thresholds=[0.25, 0.5])
 test_evaluator = val_evaluator

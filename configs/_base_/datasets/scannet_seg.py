@@ -2,8 +2,7 @@
 # Raw release in data/scannet/{scans,meta_data}; prepare the fast layout with
 #   python tools/create_data.py scannet --root data/scannet
 from lidar3d.datasets.scannet_classes import SEG_CLASSES as _SCANNET_SEG_CLASSES  # the 20 benchmark classes
-dataset_type = 'ScanNetDataset'
-data_root = 'data/scannet/'
+_base_ = './scannet.py'
 seg_class_names = list(_SCANNET_SEG_CLASSES)
 train_pipeline = [
     dict(type='RandomRoomCrop', crop_size=6.0, min_points=20000, seed=0),
@@ -11,10 +10,6 @@ train_pipeline = [
     dict(type='RandomFlip3D', flip_ratio_bev_horizontal=0.5, flip_ratio_bev_vertical=0.5, seed=0),
     dict(type='PointShuffle', seed=0),
 ]
-train_dataloader = dict(batch_size=2, num_workers=4, shuffle=True,
-                        dataset=dict(type=dataset_type, data_root=data_root, split='train', pipeline=train_pipeline))
-val_dataloader = dict(batch_size=1, num_workers=2, shuffle=False,
-                      dataset=dict(type=dataset_type, data_root=data_root, split='val', test_mode=True))
-test_dataloader = val_dataloader
+train_dataloader = dict(batch_size=2)
 val_evaluator = dict(type='SegMetric', classes=seg_class_names)
 test_evaluator = val_evaluator
