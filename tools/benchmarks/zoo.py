@@ -99,6 +99,17 @@ FAMILIES: Dict[str, Family] = {
               "stride 8), sparse encoder 16-32-64-64, SECOND 64 / 128 with one block per stage, FPN 64 + 64, "
               "32-channel head convs, 300 cached training frames, batch 4, 1200 iterations of OneCycle AdamW; "
               "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2)."),
+    "centerpoint_jrdb": Family(
+        title="CenterPoint on Sim3DLidar JRDB-like (persons)",
+        rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_jrdb_cpu.py", label="CenterPoint"),
+              Row("gha", "configs/centerpoint/centerpoint_voxelnet_sim3d_jrdb_cpu_gha.py", label="CenterPoint + GHA")],
+        metrics=("jrdb/AP_centroid_default", "jrdb/AP_bev_default", "jrdb/AP_box_default"), scale=100.0,
+        notes="JRDB metric (persons with >= 10 points; AP_centroid: centre closer than 0.5 m, AP_BEV / AP_box: IoU "
+              "> 0.3) on Sim3DLidar JRDB-like val (100 frames) / test (200 frames) within 12.8 m. Against "
+              "centerpoint_voxelnet_sim3d_jrdb.py: +-12.8 m x [-2, 2] m at 0.08 x 0.08 x 0.2 m voxels (BEV "
+              "stride 4), sparse encoder 16-32-64, SECOND 64 / 128 with one block per stage, FPN 64 + 64, "
+              "32-channel head convs, 300 cached training frames, batch 4, 1200 iterations of OneCycle AdamW; "
+              "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2)."),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),

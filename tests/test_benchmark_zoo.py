@@ -1,0 +1,57 @@
+"""The zoo benchmark's bookkeeping: every row's config builds, records and tables say what the runs gave."""
+import os
+import sys
+
+import pytest
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(REPO, "tools"))
+from benchmarks import zoo  # noqa: E402
+
+sys.path.pop(0)
+
+
+@pytest.mark.parametrize("family,row", [(f, r) for f, fam in zoo.FAMILIES.items() for r in fam.rows],
+                         ids=lambda x: x if isinstance(x, str) else x.name)
+def test_every_row_config_loads_with_its_overrides(family, row):
+    from lidar3d.config import Config
+
+    cfg = Config.fromfile(os.path.join(REPO, row.config))
+    cfg.merge_from_dotlist(["seed=3", *row.overrides, *zoo.FAMILIES[family].test_overrides])
+    assert cfg.seed == 3
+    tc = cfg.train_cfg
+    assert not tc.get("by_epoch", True) and int(tc["max_iters"]) > 0, "zoo rows are iteration-based"
+
+
+def test_row_ids_are_unique_within_the_work_root():
+    ids = [r.id for fam in zoo.FAMILIES.values() for r in fam.rows]
+    assert len(ids) == len(set(ids))
+
+
+def _ev(val, test):
+    return dict(val=val, test=test, iterations=100, wall_seconds=120.0, params=2_000_000)
+
+
+def test_records_and_table_mean_and_spread_over_seeds():
+    fam = zoo.Family(title="t", rows=[zoo.Row("a", "configs/x/a.py", label="A"), zoo.Row("b", "configs/x/b.py")],
+                     metrics=("m", "n"), scale=100.0)
+    records = []
+    for seed, m in ((0, 0.50), (1, 0.60), (2, 0.70)):
+        records += zoo.records_for("fam", fam, fam.rows[0], seed, _ev({"m": m, "n": 0.1}, {"m": m + 0.1, "n": None}))
+    assert len(records) == 3 * 4 and {r["split"] for r in records} == {"val", "test"}
+    assert all(r["iterations"] == 100 and r["config"] == "configs/x/a.py" for r in records)
+    table = zoo.family_table("fam", fam, records)
+    lines = table.strip().splitlines()
+    assert len(lines) == 3, "row b has no records and is left out"
+    cells = [c.strip() for c in lines[2].strip("|").split("|")]
+    assert cells[0] == "A" and cells[2] == "3" and cells[3] == "2.00" and cells[5] == "2"
+    assert cells[6] == "60.0 ± 10.0"               # val m
+    assert cells[8] == "70.0 ± 10.0"               # test m
+    assert cells[9] == ""                          # test n: no finite value
+    assert cells[10] == "60.0, 70.0, 80.0"         # test m per seed
+
+
+def test_mean_std_skips_missing_and_nan():
+    assert zoo._mean_std([0.5, None, float("nan")]) == "0.5"
+    assert zoo._mean_std([]) == ""
+    assert zoo._mean_std([1.0, 3.0]) == "2.0 ± 1.4"
