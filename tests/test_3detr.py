@@ -148,3 +148,24 @@ def test_intermediate_pooling_3detr_m():
     model = build(small_cfg(encoder_pooling=dict(num_points=64, radius=0.5, num_samples=8)), MODELS)
     xyz, feats = model.encode(collate([make_room(4), make_room(5)]))
     assert xyz.shape == (2, 64, 3) and feats.shape == (2, 64, 64)
+
+
+def test_given_query_points_replace_fps_queries():
+    torch.manual_seed(0)
+    model = build(small_cfg(), MODELS)
+    batch = collate([make_room(0), make_room(1)])
+    xyz, feats = model.encode(batch)
+    query = torch.stack([b[:, :3] for b in batch["gt_boxes"]])            # [2, 4, 3]: the object centres
+    with torch.no_grad():                                                   # no offset: a box sits at its query
+        model.head.center_head[-1].weight.zero_()
+        model.head.center_head[-1].bias.zero_()
+    out = model.head(xyz, feats, query_xyz=query)
+    first = out["layers"][0]
+    assert first["logits"].shape[:2] == (2, 4)
+    assert torch.allclose(first["center"], query, atol=1e-5)
+    losses = model.head.loss(xyz, feats, batch["gt_boxes"], batch["gt_labels"], query_xyz=query)
+    assert torch.isfinite(losses["loss_center"])
+    model.eval()
+    assert len(model.head.predict(xyz, feats, query_xyz=query)) == 2
+    with pytest.raises(ValueError, match="query_xyz"):
+        model.head(xyz, feats, query_xyz=query[0])

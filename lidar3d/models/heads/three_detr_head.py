@@ -125,15 +125,23 @@ class ThreeDETRHead(nn.Module):
         self.test_cfg = {**defaults, **(test_cfg or {})}
 
     # ------------------------------------------------------------------ forward
-    def forward(self, xyz: torch.Tensor, feats: torch.Tensor) -> Dict[str, object]:
+    def forward(self, xyz: torch.Tensor, feats: torch.Tensor,
+                query_xyz: Optional[torch.Tensor] = None) -> Dict[str, object]:
+        """Decoder outputs of every layer. ``query_xyz [B, Q, 3]`` (metres) replaces the FPS queries, e.g.
+        to place queries at known object centres (an upper bound of what the decoder can do)."""
         b, m, _ = xyz.shape
         lo = xyz.amin(1, keepdim=True)
         extent = (xyz.amax(1, keepdim=True) - lo).clamp_min(1e-3)
         xyz01 = (xyz - lo) / extent
-        q = min(self.num_queries, m)
-        batch = torch.arange(b, device=xyz.device).repeat_interleave(m)
-        idx = farthest_point_sample(xyz.reshape(b * m, 3), batch, q).view(b, q) - (torch.arange(b, device=xyz.device) * m)[:, None]
-        query01 = xyz01.gather(1, idx[..., None].expand(b, q, 3))
+        if query_xyz is not None:
+            if query_xyz.dim() != 3 or query_xyz.shape[0] != b or query_xyz.shape[2] != 3:
+                raise ValueError(f"ThreeDETRHead: query_xyz must be [B={b}, Q, 3], got {tuple(query_xyz.shape)}")
+            query01 = (query_xyz.to(xyz) - lo) / extent
+        else:
+            q = min(self.num_queries, m)
+            batch = torch.arange(b, device=xyz.device).repeat_interleave(m)
+            idx = farthest_point_sample(xyz.reshape(b * m, 3), batch, q).view(b, q) - (torch.arange(b, device=xyz.device) * m)[:, None]
+            query01 = xyz01.gather(1, idx[..., None].expand(b, q, 3))
         query_pos = self.query_proj(self.fourier(query01))
         memory = self.memory_proj(feats)
         memory_pos = self.fourier(xyz01)
@@ -167,9 +175,9 @@ class ThreeDETRHead(nn.Module):
 
     # ------------------------------------------------------------------ training
     def loss(self, xyz: torch.Tensor, feats: torch.Tensor, gt_boxes: Sequence[torch.Tensor],
-             gt_labels: Sequence[torch.Tensor]) -> Dict[str, torch.Tensor]:
+             gt_labels: Sequence[torch.Tensor], query_xyz: Optional[torch.Tensor] = None) -> Dict[str, torch.Tensor]:
         """Set losses of every decoder layer (summed; the last layer's matches drive the final boxes)."""
-        out = self(xyz, feats)
+        out = self(xyz, feats, query_xyz)
         device = xyz.device
         gt_boxes = [torch.as_tensor(g, dtype=torch.float32, device=device).reshape(-1, g.shape[-1] if g.dim() == 2 else 7)
                     for g in gt_boxes]
@@ -226,9 +234,10 @@ class ThreeDETRHead(nn.Module):
 
     # ------------------------------------------------------------------ inference
     @torch.no_grad()
-    def predict(self, xyz: torch.Tensor, feats: torch.Tensor) -> List[Dict[str, torch.Tensor]]:
+    def predict(self, xyz: torch.Tensor, feats: torch.Tensor,
+                query_xyz: Optional[torch.Tensor] = None) -> List[Dict[str, torch.Tensor]]:
         """Per sample ``boxes_3d [K, 7]``, ``scores_3d [K]``, ``labels_3d [K]`` from the last decoder layer."""
-        pred = self(xyz, feats)["layers"][-1]
+        pred = self(xyz, feats, query_xyz)["layers"][-1]
         probs = pred["logits"].float().softmax(-1)[..., :self.num_classes]
         scores, labels = probs.max(-1)
         cfg = self.test_cfg
