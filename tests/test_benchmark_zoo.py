@@ -55,3 +55,21 @@ def test_mean_std_skips_missing_and_nan():
     assert zoo._mean_std([0.5, None, float("nan")]) == "0.5"
     assert zoo._mean_std([]) == ""
     assert zoo._mean_std([1.0, 3.0]) == "2.0 ± 1.4"
+
+
+def test_results_section_keeps_every_family_with_records(tmp_path, monkeypatch):
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "model_zoo.md").write_text("# Zoo\n\n## Results\n\nold table\n\n## After\n\nkept\n")
+    monkeypatch.setattr(zoo, "REPO", str(tmp_path))
+    monkeypatch.setattr(zoo, "IMG", str(docs / "img"))
+    records = []
+    for fam_name in ("minkunet", "pointnet2"):
+        fam = zoo.FAMILIES[fam_name]
+        records += zoo.records_for(fam_name, fam, fam.rows[0], 0, _ev({"mIoU": 0.8, "acc": 0.9}, {"mIoU": 0.7, "acc": 0.9}))
+    zoo.write_results({"minkunet": zoo.FAMILIES["minkunet"]}, records, str(tmp_path / "runs"))
+    text = (docs / "model_zoo.md").read_text()
+    assert "old table" not in text and "## After\n\nkept" in text
+    assert "### " + zoo.FAMILIES["minkunet"].title in text
+    assert "### " + zoo.FAMILIES["pointnet2"].title in text, "a family not run this time keeps its table"
+    assert "--families pointnet2 --seeds 0" in text

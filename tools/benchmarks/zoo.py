@@ -325,16 +325,20 @@ def plot_curves(name: str, family: Family, root: str, seeds: Sequence[int]) -> O
     return path
 
 
-def write_results(families: Dict[str, Family], records: List[dict], command: str, root: str) -> None:
+def write_results(families: Dict[str, Family], records: List[dict], root: str) -> None:
+    """Tables and curves: ``families`` (those just run) and, in docs/model_zoo.md, every family with records."""
     from benchmarks.common import write_section
 
     zoo_md = os.path.join(REPO, "docs", "model_zoo.md")
     zoo_sections = []
-    for name, family in families.items():
-        if not any(r["family"] == name for r in records):
+    for name, family in FAMILIES.items():
+        if not any(r["family"] == name for r in records) or (family.doc == "benchmarks" and name not in families):
             continue
         seeds = sorted({r["seed"] for r in records if r["family"] == name})
-        img = plot_curves(name, family, root, seeds)
+        img = plot_curves(name, family, root, seeds) if name in families else None
+        if img is None and os.path.exists(os.path.join(IMG, f"zoo_{name}.png")):
+            img = os.path.join(IMG, f"zoo_{name}.png")
+        command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
         body = family.notes + "\n\n" + family_table(name, family, records)
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
@@ -347,14 +351,16 @@ def write_results(families: Dict[str, Family], records: List[dict], command: str
         if family.doc == "benchmarks":
             write_section(family.title, body, command)
         else:
-            zoo_sections.append(f"### {family.title}\n\n{body}")
+            zoo_sections.append(f"### {family.title}\n\nCommand: `{command}`\n\n{body}")
     if zoo_sections:
         with open(zoo_md) as f:
             text = f.read()
         info = machine_info()
-        results = ("## Results\n\n" f"Command: `{command}`  \nMachine: {info['cpu']}, {info['cores']} cores, "
-                   f"torch {info['torch']}, commit {info.get('commit', '')}, {time.strftime('%Y-%m-%d')}. "
-                   "Machine-readable: `docs/results/zoo.json`.\n\n" + "\n".join(zoo_sections))
+        results = ("## Results\n\n" f"Machine: {info['cpu']}, {info['cores']} cores, torch {info['torch']}, "
+                   f"{time.strftime('%Y-%m-%d')}; the commit of each run is in its record of the machine-readable "
+                   "`docs/results/zoo.json`. `python tools/benchmark.py zoo --families F [--rows R] [--seeds S]` "
+                   "trains (or resumes) and evaluates any row and rewrites its records; `--collect` only "
+                   "evaluates finished runs.\n\n" + "\n".join(zoo_sections))
         pattern = re.compile(r"^## Results\n.*?(?=^## |\Z)", re.S | re.M)
         text = pattern.sub(lambda m: results, text) if pattern.search(text) else text.rstrip() + "\n\n" + results
         with open(zoo_md, "w") as f:
@@ -432,6 +438,5 @@ def run(args) -> dict:
         records += records_for(name, fam, row, seed, ev)
     if not args.no_write:
         _save_records(records)
-        cmd = "python tools/benchmark.py zoo " + " ".join(a for a in sys.argv[2:] if a != "--no-write")
-        write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, cmd.strip(), root)
+        write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, root)
     return {f"{n}/{row.name}/s{s}": (ev or {}).get("test", "not finished") for (n, _, row, s), ev in done}
