@@ -104,7 +104,8 @@ def plot(curves: Dict[str, tuple], path: str) -> None:
         ys = []
         for lo, hi in zip(edges[:-1], edges[1:]):
             m = (dist >= lo) & (dist < hi)
-            ys.append(mean_w[m].mean() if m.any() else np.nan)
+            v = mean_w[m].mean() if m.any() else 0.0
+            ys.append(v if v > 0 else np.nan)                             # Local: zero outside its window
         ax.plot(centres, ys, color=f"C{i // 2}", linestyle="-" if "trained" in label and "un" not in label else "--",
                 marker="o", ms=2, label=label)
     ax.set_yscale("log")
