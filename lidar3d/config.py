@@ -4,7 +4,8 @@
   child merges on top (child wins). Dicts merge recursively; any other value is replaced. A child that
   assigns a variable its bases use runs them again with its value in that place (dicts merged), so
   the keys they derive from it follow.
-* ``dict(_delete_=True, ...)`` in a child replaces the base's dict instead of merging into it.
+* ``dict(_delete_=True, ...)`` in a child replaces the base's dict instead of merging into it; in a base, it
+  also replaces that key of the bases listed before it.
 * ``cfg.merge_from_dotlist(['model.backbone.depth=34', 'train_pipeline.0.type=RandomFlip'])``
   overrides keys; values are parsed as Python literals (``1e-3``, ``[1, 2]``, ``None``), falling back
   to a plain string. A path that does not exist is an error naming the key, except a new last key
@@ -88,17 +89,23 @@ def _unwrap(v: Any) -> Any:
     return v
 
 
-def _merge(base: dict, child: dict) -> dict:
-    """Merge ``child`` into a copy of ``base``: dicts recursively, ``_delete_`` replaces."""
+def _merge(base: dict, child: dict, keep_delete: bool = False) -> dict:
+    """Merge ``child`` into a copy of ``base``: dicts recursively, ``_delete_`` replaces.
+
+    ``keep_delete``: a replacing dict keeps its ``_delete_`` mark, so that a file's result used as a base
+    also replaces what the bases listed before it hold (the mark is consumed by that merge).
+    """
     out = copy.deepcopy(base)
     for k, v in child.items():
         if isinstance(v, dict):
             v = dict(v)
             delete = v.pop("_delete_", False)
             if not delete and isinstance(out.get(k), dict):
-                out[k] = _merge(out[k], v)
+                out[k] = _merge(out[k], v, keep_delete)
             else:
                 out[k] = _strip_delete(v)
+                if delete and keep_delete:
+                    out[k]["_delete_"] = True
         else:
             out[k] = copy.deepcopy(v)
     return out
@@ -272,7 +279,7 @@ def _load(path: str, stack: tuple, links=None, infos: Optional[List[_FileInfo]] 
             merged = load_bases({**(links or {}), **again}, base_infos)
     if infos is not None:
         infos.extend(base_infos)
-    return _merge(merged, data)
+    return _merge(merged, data, keep_delete=True)
 
 
 def parse_value(text: str) -> Any:
@@ -299,7 +306,7 @@ class Config(ConfigDict):
     @classmethod
     def fromfile(cls, path: str) -> "Config":
         infos: List[_FileInfo] = []
-        data = _load(path, (), None, infos)
+        data = _strip_delete(_load(path, (), None, infos))
         declared = data.pop("_variables_", None) or ()
         cfg = cls(data)
         dict.__setattr__(cfg, "filename", os.path.abspath(path))
@@ -338,7 +345,7 @@ class Config(ConfigDict):
             for key, value in linked:
                 top, _, sub = key.partition(".")
                 links.setdefault(top, []).append((sub, value))
-            data = _load(self.filename, (), links)
+            data = _strip_delete(_load(self.filename, (), links))
             data.pop("_variables_", None)
             dict.clear(self)
             for k, v in data.items():

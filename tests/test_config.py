@@ -66,6 +66,22 @@ def test_delete_replaces_instead_of_merging(tree):
     assert cfg.model.backbone.depth == 18
 
 
+def test_delete_in_a_later_base_replaces_earlier_bases_key(tree):
+    write(tree / "_base_" / "iter_schedule.py", """
+        train_cfg = dict(_delete_=True, by_epoch=False, max_iters=100)
+        """)
+    path = write(tree / "e.py", """
+        _base_ = ['_base_/model.py', '_base_/schedule.yaml', '_base_/iter_schedule.py']
+        train_cfg = dict(val_interval=10)
+        """)
+    cfg = Config.fromfile(path)
+    assert cfg.train_cfg == dict(by_epoch=False, max_iters=100, val_interval=10)  # no max_epochs from schedule.yaml
+    assert cfg.optimizer.lr == 0.001 and "_delete_" not in repr(cfg.to_dict())
+    # used on its own, the base with the mark loads without it
+    alone = Config.fromfile(str(tree / "_base_" / "iter_schedule.py"))
+    assert alone.train_cfg == dict(by_epoch=False, max_iters=100)
+
+
 def test_dotlist_overrides_with_literals_and_list_indices(tree):
     cfg = Config.fromfile(str(tree / "_base_" / "model.py"))
     cfg.merge_from_dotlist(["model.backbone.depth=34", "model.head.loss.weight=1e-3",

@@ -3,7 +3,7 @@
 # (same 0.1 x 0.1 x 0.2 m voxels, BEV stride 8), a sparse encoder of 16-32-64-64 channels, SECOND 64 / 128
 # with one block per stage, FPN 64 + 64, head convs of 32 channels, 300 cached training frames, batch 4,
 # and 1200 iterations of OneCycle AdamW instead of 20 epochs.
-_base_ = ['./centerpoint_voxelnet_sim3d.py']
+_base_ = ['./centerpoint_voxelnet_sim3d.py', '../_base_/schedules/onecycle_1200i.py']
 
 pc_range = [-25.6, -25.6, -3.0, 25.6, 25.6, 1.0]
 model = dict(
@@ -23,9 +23,3 @@ train_dataloader = dict(batch_size=4, dataset=dict(
                  num_samples=300, seed=0)))
 val_dataloader = dict(dataset=dict(max_box_range=25.6))
 test_dataloader = dict(dataset=dict(max_box_range=25.6))
-optimizer = dict(type='AdamW', lr=2e-3, weight_decay=0.01)
-scheduler = dict(_delete_=True, type='OneCycleLR', pct_start=0.3, div_factor=10.0, final_div_factor=100.0)
-train_cfg = dict(_delete_=True, by_epoch=False, max_iters=1200, val_interval=200)
-grad_clip = dict(max_norm=35.0)
-default_hooks = dict(logger=dict(type='LoggerHook', interval=25),
-                     checkpoint=dict(type='CheckpointHook', interval=200, save_best='auto'))

@@ -4,7 +4,7 @@
 # stride 4: 0.32 m cells), SECOND 64 / 128 with one block per stage, FPN 64 + 64, head convs of 32
 # channels, 300 cached training frames, batch 4, and 1200 iterations of OneCycle AdamW instead of 20
 # epochs. Evaluated with the JRDB metric (AP_box / AP_BEV / AP_centroid, persons with >= 10 points).
-_base_ = ['./centerpoint_voxelnet_sim3d_jrdb.py']
+_base_ = ['./centerpoint_voxelnet_sim3d_jrdb.py', '../_base_/schedules/onecycle_1200i.py']
 
 pc_range = [-12.8, -12.8, -2.0, 12.8, 12.8, 2.0]
 model = dict(
@@ -23,9 +23,3 @@ train_dataloader = dict(batch_size=4, dataset=dict(
                  num_scans=1, min_box_points=1, max_box_range=12.8, split='train', num_samples=300, seed=0)))
 val_evaluator = dict(_delete_=True, type='JRDBMetric', kinds=('box', 'bev', 'centroid'), settings=('default',))
 test_evaluator = val_evaluator
-optimizer = dict(type='AdamW', lr=2e-3, weight_decay=0.01)
-scheduler = dict(_delete_=True, type='OneCycleLR', pct_start=0.3, div_factor=10.0, final_div_factor=100.0)
-train_cfg = dict(_delete_=True, by_epoch=False, max_iters=1200, val_interval=200)
-grad_clip = dict(max_norm=35.0)
-default_hooks = dict(logger=dict(type='LoggerHook', interval=25),
-                     checkpoint=dict(type='CheckpointHook', interval=200, save_best='auto'))
