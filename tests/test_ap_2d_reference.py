@@ -1,7 +1,5 @@
 """DistanceAP's default mode equals the published DROW / DR-SPAAM evaluation (a literal slow reference
-with a full assignment per accepted detection), and stays fast."""
-import time
-
+with a full assignment per accepted detection); its speed: tests/test_benchmark_metric_speed.py."""
 import numpy as np
 import pytest
 
@@ -70,16 +68,3 @@ def test_envelope_mode_is_kept_as_an_option_and_differs():
     assert abs(b["AP_0.5"] - a["AP_0.5"]) > 1e-3
     with pytest.raises(ValueError, match="ap_mode"):
         DistanceAP(ap_mode="voc")
-
-
-def test_fast_on_many_frames():
-    rng = np.random.default_rng(0)
-    n = 10000
-    gts = [rng.uniform(-10, 10, (int(rng.integers(0, 12)), 2)) for _ in range(n)]
-    dets = [np.concatenate([g + rng.normal(0, 0.3, g.shape), rng.uniform(-10, 10, (20 - len(g), 2))])[:20]
-            for g in gts]
-    scores = [rng.uniform(0, 1, 20) for _ in range(n)]
-    t = time.perf_counter()
-    _metric(dets, scores, gts)
-    elapsed = time.perf_counter() - t
-    assert elapsed < 15.0, f"10k frames x 20 detections took {elapsed:.1f} s (target: under 5 s)"
