@@ -46,7 +46,7 @@ def _ap(gts, dts, cls="Car", metric="bev", diff="easy", repeat=1):
     return out[f"{cls}_{metric}_{diff}_R40"], out[f"{cls}_{metric}_{diff}_R11"]
 
 
-def test_issue_minimal_case_gt_at_the_minimum_height_is_ignored():
+def test_undetected_gt_at_exactly_the_minimum_height_is_ignored():
     # 50 frames: an undetected 40.00 px Car and a detected 60 px Car, both unoccluded and untruncated.
     # The devkit ignores the 40 px one at easy (height <= 40), so easy AP is 100 at R40 and R11.
     gts, dts = [], []
