@@ -121,12 +121,15 @@ FAMILIES: Dict[str, Family] = {
               Row("quarter", "configs/lidar2d/dr_spaam_rt_sim2d.py", (_CH,), "DR-SPAAM, quarter width"),
               Row("rt", "configs/lidar2d/dr_spaam_rt_sim2d.py", (), "DR-SPAAM, half width (dr_spaam_rt)"),
               Row("thesis", "configs/lidar2d/dr_spaam_sim2d.py", (), "DR-SPAAM, thesis width")],
-        metrics=("AP_0.3", "AP_0.5", "peak_F1_0.5", "EER_0.5"), seeds=(0, 1, 2), doc="benchmarks", scale=100.0,
+        metrics=("AP_0.5", "AP_0.3", "peak_F1_0.5", "EER_0.5"), seeds=(0, 1, 2), doc="benchmarks", scale=100.0,
         notes="Sim2DLaser, DROW preset (450 beams); test split, first 200 samples; DistanceAP by the "
               "reference definition of the DROW / DR-SPAAM evaluation. Every row uses the shared schedule of "
               "configs/lidar2d/_base_/sim2d_schedule.py (Adam 1e-3 decayed to 1e-5 over 600 iterations of "
               "batch 8, 800 training samples, 32-beam crops, dropout 0.1); the quarter width is channels "
-              "16-16-32, 32-32-64, 64-64-128, 64-32."),
+              "16-16-32, 32-32-64, 64-64-128, 64-32. Val holds 5 sequences with 100 labelled persons in 100 "
+              "frames, test 10 sequences with 612 in 200 (the dataset seed is fixed, so every row and seed sees "
+              "the same scenes). AP pools the detections of all frames, so val's nearly empty frames, where "
+              "only false positives can occur, pull its AP far below test's; rows are compared on test."),
 }
 
 
