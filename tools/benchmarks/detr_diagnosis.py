@@ -1,7 +1,7 @@
 """3DETR, slow or broken? FPS queries against queries at the true object centres, per-term losses, matcher.
 
     python tools/benchmark.py detr_diagnosis [--config configs/3detr/3detr_simrooms_cpu.py]
-        [--iters 600] [--eval-every 200] [--queries fps,oracle] [--val-rooms 20]
+        [--iters 600] [--eval-every 200] [--queries fps,oracle] [--val-rooms 20] [--from-json PATH]
 
 The same model is trained from the same initialisation and the same room order twice: once with its
 farthest-point-sampled queries (3DETR), once with the first queries placed at the ground-truth box
@@ -18,6 +18,7 @@ matched query. The metric's upper bound (the GT boxes as predictions) is checked
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 import statistics
@@ -39,6 +40,7 @@ def add_arguments(p) -> None:
     p.add_argument("--val-rooms", type=int, default=20)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="work_dirs/detr_diagnosis", help="JSON results per query mode")
+    p.add_argument("--from-json", default="", help="write the table of a finished run's detr_diagnosis.json")
 
 
 def query_points(head, xyz, gt_boxes, oracle: bool):
@@ -163,6 +165,11 @@ class _Cached:
 
 
 def run(args) -> dict:
+    if args.from_json:
+        with open(args.from_json) as f:
+            out = json.load(f)
+        args.config, args.iters, args.seed = out["config"], out["iters"], out.get("seed", args.seed)
+        return _write(out, args)
     from lidar3d.config import Config
     from lidar3d.registry import DATASETS, build
 
@@ -176,7 +183,7 @@ def run(args) -> dict:
     if not bound > 0.999:
         raise SystemExit(f"detr_diagnosis: GT boxes as predictions score mAP@0.25 = {bound:.3f}, not 1: "
                          "the metric or the labels are wrong")
-    out = dict(config=args.config, iters=args.iters, val_rooms=len(val), metric_upper_bound=bound, runs={})
+    out = dict(config=args.config, iters=args.iters, seed=args.seed, val_rooms=len(val), metric_upper_bound=bound, runs={})
     os.makedirs(os.path.join(REPO, args.out), exist_ok=True)
     for mode in args.queries.split(","):
         if mode not in ("fps", "oracle"):
@@ -184,6 +191,11 @@ def run(args) -> dict:
         out["runs"][mode] = train_one(cfg, mode == "oracle", args.iters, args.eval_every, val, train_set, args.seed)
         with open(os.path.join(REPO, args.out, "detr_diagnosis.json"), "w") as f:
             strict_json.dump(out, f, indent=1)
+    return _write(out, args)
+
+
+def _write(out: dict, args) -> dict:
+    """The section "3DETR: slow or broken (oracle queries)" of docs/benchmarks.md from a run's results."""
     cols = ["queries", "iter", "train min", "val mAP@0.25", "val mAP@0.5", "matched IoU", "GT matched IoU >= 0.25",
             "p(GT class) matched", *TERMS]
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
@@ -194,10 +206,10 @@ def run(args) -> dict:
                      f"{r['matched_gt_class_prob']:.3f}", *[f"{r.get(k, float('nan')):.3f}" for k in TERMS]]
             lines.append("| " + " | ".join(cells) + " |")
     body = (f"`{args.config}`, seed {args.seed}, {args.iters} iterations (warm-up + cosine AdamW), "
-            f"{len(val)} SimRooms val rooms. *oracle*: the first queries sit at the GT box centres, in training "
+            f"{out['val_rooms']} SimRooms val rooms. *oracle*: the first queries sit at the GT box centres, in training "
             "and evaluation; *fps*: 3DETR's farthest-point queries. Loss terms: mean over the iterations since "
             "the previous row (weighted as in the config). GT boxes as predictions score "
-            f"mAP@0.25 = {bound:.3f}.\n\n" + "\n".join(lines) + "\n")
+            f"mAP@0.25 = {out['metric_upper_bound']:.3f}.\n\n" + "\n".join(lines) + "\n")
     if not args.no_write:
         write_section("3DETR: slow or broken (oracle queries)", body,
                       f"python tools/benchmark.py detr_diagnosis --config {args.config} --iters {args.iters} "
