@@ -4,14 +4,11 @@ Streaming, batch 1, ``--threads`` torch / onnxruntime threads, random weights un
 is given (the real-time preset's trained weights make post-processing timings realistic: a random
 network votes "person" everywhere). Scans are Sim2DLaser scans (DROW preset: 450 beams; JRDB preset:
 1091 beams). Effective GFLOP/s = network FLOPs / network time. ``sgemm`` is a 1024^3 matmul, the
-machine's reference. ``--accuracy ROOT`` instead evaluates every ``ROOT/<name>/`` training run
-(config + latest.pth) on its test split and writes the accuracy table.
+machine's reference. The accuracy of the trained detectors is ``tools/benchmark.py zoo --families sim2d``.
 """
 from __future__ import annotations
 
-import glob
 import os
-import time
 
 import numpy as np
 import torch
@@ -34,8 +31,6 @@ def add_arguments(p):
     p.add_argument("--variants", nargs="+", default=list(VARIANTS), help=f"subset of {list(VARIANTS)}")
     p.add_argument("--no-onnx", action="store_true", help="skip the onnxruntime rows")
     p.add_argument("--rt-checkpoint", help="trained weights for the dr_spaam_rt rows")
-    p.add_argument("--accuracy", metavar="ROOT", help="evaluate the training runs under ROOT instead")
-    p.add_argument("--test-samples", type=int, default=200)
 
 
 def _scans(preset: str, n: int = 4):
@@ -111,32 +106,7 @@ def _sgemm(repeat):
     return 2 * 1024 ** 3 / median_time(lambda: a @ b, repeat) / 1e9
 
 
-def _accuracy(args):
-    from lidar3d.config import Config
-    from lidar3d.engine import Runner
-    rows = []
-    for run_dir in sorted(glob.glob(os.path.join(args.accuracy, "*"))):
-        cfgs = glob.glob(os.path.join(run_dir, "*.py"))
-        ckpt = os.path.join(run_dir, "latest.pth")
-        if not cfgs or not os.path.isfile(ckpt):
-            continue
-        cfg = Config.fromfile(cfgs[0])
-        cfg.merge_from_dotlist([f"test_dataloader.dataset.num_samples={args.test_samples}"])
-        cfg.work_dir = run_dir
-        start = time.time()
-        metrics = Runner.from_cfg(cfg, device="cpu").test(ckpt)
-        rows.append(dict(run=os.path.basename(run_dir), config=os.path.basename(cfgs[0]),
-                         **{k: 100 * v for k, v in metrics.items() if "/" not in k}, eval_s=time.time() - start))
-    return rows
-
-
 def run(args):
-    if args.accuracy:
-        rows = _accuracy(args)
-        if not args.no_write:
-            write_section("2D laser: accuracy on Sim2DLaser", markdown_table(rows),
-                          f"python tools/benchmark.py lidar2d --accuracy {args.accuracy} --test-samples {args.test_samples}")
-        return rows
     rows = []
     data = {p: _scans(p) for p in ("drow", "jrdb")}
     for name in args.variants:

@@ -7,7 +7,7 @@ train_cfg = dict(by_epoch=False, max_iters=600, val_interval=600)
 default_hooks = dict(logger=dict(type='LoggerHook', interval=50),
                      checkpoint=dict(type='CheckpointHook', interval=200, save_best='auto'))
 # Dropout 0.1 instead of DROW's 0.5 (thesis: 40 epochs of 17k scans): with 0.5 this short schedule
-# underfits badly (DROW T1 35.5 vs 63.4 AP_0.5) and, since the dropout sits right before the
-# temporal fusion, it also feeds SPAAM's similarity with independently masked features, so the
-# attention cannot learn to align (see docs/benchmarks.md, "2D laser: accuracy on Sim2DLaser").
+# underfits badly and, since the dropout sits right before the temporal fusion, it also feeds SPAAM's
+# similarity with independently masked features (see docs/benchmarks.md, "2D laser: reading the
+# Sim2DLaser table", design note).
 model = dict(train_crop=32, crop_person_prob=0.5, dropout=0.1)
