@@ -73,3 +73,5 @@ def test_results_section_keeps_every_family_with_records(tmp_path, monkeypatch):
     assert "### " + zoo.FAMILIES["minkunet"].title in text
     assert "### " + zoo.FAMILIES["pointnet2"].title in text, "a family not run this time keeps its table"
     assert "--families pointnet2 --seeds 0" in text
+    missing = text.split("### Families without a finished run")[1].split("## After")[0]
+    assert zoo.FAMILIES["centerpoint_jrdb"].title in missing and zoo.FAMILIES["minkunet"].title not in missing

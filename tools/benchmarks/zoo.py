@@ -355,6 +355,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
             write_section(family.title, body, command)
         else:
             zoo_sections.append(f"### {family.title}\n\nCommand: `{command}`\n\n{body}")
+    missing = [f.title for n, f in FAMILIES.items() if f.doc != "benchmarks" and not any(r["family"] == n for r in records)]
+    if zoo_sections and missing:
+        zoo_sections.append("### Families without a finished run\n\n" + "\n".join(f"* {t}" for t in missing) + "\n")
     if zoo_sections:
         with open(zoo_md) as f:
             text = f.read()
