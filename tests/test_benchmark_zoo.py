@@ -75,3 +75,14 @@ def test_results_section_keeps_every_family_with_records(tmp_path, monkeypatch):
     assert "--families pointnet2 --seeds 0" in text
     missing = text.split("### Families without a finished run")[1].split("## After")[0]
     assert zoo.FAMILIES["centerpoint_jrdb"].title in missing and zoo.FAMILIES["minkunet"].title not in missing
+
+
+def test_records_carry_the_commit_the_run_started_at(tmp_path):
+    work = tmp_path / "run"
+    work.mkdir()
+    (work / "zoo_train_commit.txt").write_text("abc1234\n")
+    assert zoo.train_commit(str(work)) == "abc1234"
+    fam = zoo.FAMILIES["minkunet"]
+    recs = zoo.records_for("minkunet", fam, fam.rows[0], 0, _ev({"mIoU": 0.8}, {"mIoU": 0.7}), zoo.train_commit(str(work)))
+    assert {r["commit"] for r in recs} == {"abc1234"}
+    assert zoo.train_commit(str(tmp_path / "no_record")) == zoo._commit()

@@ -171,6 +171,10 @@ def train(row: Row, seed: int, work: str) -> None:
     cmd = [sys.executable, os.path.join(REPO, "tools", "train.py"), os.path.join(REPO, row.config),
            "--work-dir", work, "--resume", "--cfg-options", f"seed={seed}", *row.overrides]
     os.makedirs(work, exist_ok=True)
+    commit_file = os.path.join(work, "zoo_train_commit.txt")
+    if not os.path.exists(commit_file):   # a resumed run keeps the commit it started at
+        with open(commit_file, "w") as f:
+            f.write(_commit() + "\n")
     with open(os.path.join(work, "zoo_train.out"), "a") as out:
         subprocess.run(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, check=True)
 
@@ -210,10 +214,19 @@ def _commit() -> str:
     return machine_info().get("commit", "")
 
 
-def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict) -> List[dict]:
+def train_commit(work: str) -> str:
+    """The commit a run was started at (recorded by ``train``); the current one for runs without the record."""
+    path = os.path.join(work, "zoo_train_commit.txt")
+    if os.path.exists(path):
+        with open(path) as f:
+            return f.read().strip()
+    return _commit()
+
+
+def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict, commit: str = "") -> List[dict]:
     base = dict(family=family_name, row=row.name, config=row.config, overrides=list(row.overrides), seed=seed,
                 iterations=ev["iterations"], wall_seconds=round(ev["wall_seconds"], 1), params=ev["params"],
-                commit=_commit())
+                commit=commit or _commit())
     return [dict(base, split=split, metric=k, value=v) for split in ("val", "test")
             for k, v in sorted(ev[split].items())]
 
@@ -441,7 +454,7 @@ def run(args) -> dict:
         if ev is None:
             continue
         records = [r for r in records if not (r["family"] == name and r["row"] == row.name and r["seed"] == seed)]
-        records += records_for(name, fam, row, seed, ev)
+        records += records_for(name, fam, row, seed, ev, train_commit(run_dir(root, row, seed)))
     if not args.no_write:
         _save_records(records)
         write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, root)
