@@ -10,11 +10,10 @@ mode matches greedily. Time: ``process`` + ``evaluate`` at radii 0.3 and 0.5 m, 
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 
-from benchmarks.common import machine_info, write_section
+from benchmarks.common import machine_info, median_time, write_section
 
 
 def add_arguments(p) -> None:
@@ -36,14 +35,14 @@ def random_frames(n: int, dets: int, seed: int = 0):
 def time_mode(mode: str, det, scores, gts, repeat: int):
     from lidar3d.evaluation.ap_2d import DistanceAP
 
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
+    out = {}
+
+    def once():
         m = DistanceAP(radii=(0.3, 0.5), ap_mode=mode)
         m.process([dict(centers=d, scores=s) for d, s in zip(det, scores)], dict(gt_centers=gts))
-        out = m.evaluate()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times)), out
+        out.update(m.evaluate())
+
+    return median_time(once, repeat, warmup=0), out
 
 
 def run(args) -> dict:
