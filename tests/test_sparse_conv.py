@@ -45,7 +45,8 @@ def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
         conv.zero_grad()
     feats = x.features.clone().requires_grad_()
     out = conv(x.replace_feature(feats))
-    groups = x.submanifold_map(conv.kernel_size, conv.dilation)._groups
+    kmap = x.submanifold_map(conv.kernel_size, conv.dilation)
+    groups = getattr(kmap, "inner", kmap)._groups       # unsorted sites: the sorted map's layouts
     assert any(key[0] == "tiled" for key in groups) == (tiling != "untiled")
     assert torch.equal(out.coords, x.coords) and out.features.shape == (len(x.coords), 4)
     dense_in = x.dense().requires_grad_()
@@ -176,6 +177,7 @@ def test_tiled_layouts_give_the_untiled_results(monkeypatch):
 
     untiled, tiled = run(), run()
     maps = list(x.cache.entries.values())
+    maps = [getattr(m, "inner", m) for m in maps]          # unsorted sites: the sorted map's layouts
     assert any(key[0] == "tiled" for m in maps if hasattr(m, "_groups") for key in m._groups)
     for a, b in zip(tiled, untiled):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
@@ -189,4 +191,5 @@ def test_one_cpu_thread_never_tiles(monkeypatch):
     with torch.no_grad():
         first, second = conv(x).features, conv(x).features
     torch.testing.assert_close(first, second)
-    assert not any(key[0] == "tiled" for key in x.submanifold_map(3, 1)._groups)
+    kmap = x.submanifold_map(3, 1)
+    assert not any(key[0] == "tiled" for key in getattr(kmap, "inner", kmap)._groups)

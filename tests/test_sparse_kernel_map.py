@@ -5,11 +5,16 @@ from pathlib import Path
 import pytest
 import torch
 
-from lidar3d.sparse import (SparseTensor, build_strided_map, build_submanifold_map, coord_keys, downsample_coords,
-                            kernel_offsets, submanifold_table)
+from lidar3d.sparse import (SparseTensor, SubmanifoldMap, build_strided_map, build_submanifold_map, coord_keys,
+                            downsample_coords, kernel_offsets, submanifold_table)
+from lidar3d.sparse.kernel_map import _padded_table_t
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tools"))
 from benchmarks.surface_scene import surface_voxels  # noqa: E402  (the benchmarks' scene fixture)
+
+
+def _sorted(coords):
+    return coords[torch.argsort(coord_keys(coords))]
 
 
 def _random_coords(n=400, batches=3, extent=9, seed=0):
@@ -117,8 +122,8 @@ def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, tra
     c = surface_voxels(1500, batch_size=2, seed=5)
     if kind == "subm_sorted":
         km = build_submanifold_map(c[torch.argsort(coord_keys(c))])
-    elif kind == "subm_unsorted":
-        km = build_submanifold_map(c)
+    elif kind == "subm_unsorted":   # the table built straight from unsorted keys (as submanifold_table does)
+        km = SubmanifoldMap(_padded_table_t(c, 3, 1))
     else:
         km = build_strided_map(c, 3, 2, 1)[1]
     n_dst = km.n_in if transposed else km.n_out
@@ -160,7 +165,7 @@ def test_chunk_layout_is_a_destination_sorted_permutation_of_the_pairs(kind, tra
 
 def test_conv_layout_is_untiled_first_then_tiled():
     """A map's first conv runs through the untiled layout; later ones through its tiled copy."""
-    km = build_submanifold_map(surface_voxels(500, seed=2))
+    km = build_submanifold_map(_sorted(surface_voxels(500, seed=2)))
     first = km.conv_layout(False, 1000, tile=16)
     assert first.tile is None and km.conv_layout(False, 1000, tile=None) is first
     second = km.conv_layout(False, 1000, tile=16)
@@ -170,7 +175,7 @@ def test_conv_layout_is_untiled_first_then_tiled():
 def test_submanifold_transposed_tiled_layout_mirrors_the_forward_one():
     """A training step tiles a submanifold map once: its transposed tiled layout is the forward tiled
     one with mirrored offsets (the same tensors), and equals tiling the mirrored layout directly."""
-    km = build_submanifold_map(surface_voxels(800, seed=4))
+    km = build_submanifold_map(_sorted(surface_voxels(800, seed=4)))
     K = km.kernel_volume
     km.conv_layout(False, 300, tile=8)                      # forward: first untiled, then tiled
     forward = km.conv_layout(False, 300, tile=8)

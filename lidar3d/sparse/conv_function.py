@@ -26,6 +26,7 @@ import torch
 import torch.nn.functional as F
 
 from .kernel_map import KernelMap
+from .row_order import ReorderedMap
 
 #: Pair rows x output channels of one destination chunk's buffer (8 MiB of float32, cache-sized;
 #: 2**20..2**22 measured best for 20k-300k voxels, 32-64 channels).
@@ -172,7 +173,9 @@ class SparseConvFunction(torch.autograd.Function):
 def sparse_conv(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False) -> torch.Tensor:
     """Differentiable sparse conv of ``features`` through ``kmap`` (see :func:`apply_kernel_map`).
 
-    Runs in the dtype of ``features`` (autocast is switched off inside; the weight is cast).
+    Runs in the dtype of ``features`` (autocast is switched off inside; the weight is cast). A
+    :class:`ReorderedMap` (sites not in sorted order) runs through its sorted map, with the rows
+    permuted in and out, so input and output rows stay in the caller's order.
     """
     if features.shape[1] != weight.shape[1]:
         raise ValueError(f"features have {features.shape[1]} channels but the weight expects {weight.shape[1]}")
@@ -180,4 +183,10 @@ def sparse_conv(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, t
         raise ValueError(f"features have {features.shape[0]} rows but the kernel map expects "
                          f"{kmap.n_out if transposed else kmap.n_in}")
     with torch.autocast(features.device.type, enabled=False):
-        return SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap, transposed)
+        if not isinstance(kmap, ReorderedMap):
+            return SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap, transposed)
+        src_order, dst_order = kmap.orders(transposed)
+        if src_order is not None:
+            features = src_order.to_sorted(features)
+        out = SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap.inner, transposed)
+        return dst_order.to_caller(out) if dst_order is not None else out

@@ -18,6 +18,7 @@ import numpy as np
 import torch
 
 from .coords import IntOr3, coord_keys, keys_to_coords, offset_key, triple
+from .row_order import ReorderedMap, sort_order
 
 
 class KernelMap:
@@ -580,8 +581,16 @@ def submanifold_table(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: I
 
 def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1) -> SubmanifoldMap:
     """Kernel map of a submanifold conv (outputs = inputs) from its neighbour table
-    (:func:`_padded_table_t`); pair lists and chunk layouts are derived from the table on use."""
+    (:func:`_padded_table_t`); pair lists and chunk layouts are derived from the table on use.
+
+    Sites not sorted by (batch, x, y, z) get a :class:`ReorderedMap` around the map of the same
+    sites sorted, so the conv costs the same in any row order (see :mod:`.row_order`).
+    """
     ks = triple(kernel_size, "kernel_size")
+    order = sort_order(coords)
+    if order is not None:
+        inner = build_submanifold_map(coords.index_select(0, order.order), ks, dilation)
+        return ReorderedMap(inner, order, order)
     valid = torch.empty((ks[0] * ks[1] * ks[2], coords.shape[0] + 1), dtype=torch.bool, device=coords.device)
     return SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid), valid)
 
