@@ -15,6 +15,7 @@ the input rows permutes the output (for the same random state).
 from __future__ import annotations
 
 import math
+from typing import Optional
 
 import torch
 from torch import nn
@@ -73,7 +74,7 @@ def _dedupe_rows(idx: torch.Tensor) -> torch.Tensor:
 class BigBirdAttention(nn.Module):
 
     def __init__(self, kernel_size: int = 3, k: int = 16, num_global: int = 16, num_random: int = 8,
-                 seed: int = 0, chunk_elements: int = DEFAULT_CHUNK_ELEMENTS):
+                 seed: int = 0, chunk_elements: Optional[int] = DEFAULT_CHUNK_ELEMENTS):
         super().__init__()
         if num_global < 0 or num_random < 0:
             raise ValueError(f"num_global and num_random must be >= 0, got {num_global}, {num_random}")

@@ -37,7 +37,7 @@ class GlobalHierarchicalAttention(nn.Module):
     FPS reduction per point level; ``max_levels``: truncate the hierarchy (1 = local attention)."""
 
     def __init__(self, kernel_size: int = 3, k: int = 6, sample_factor: float = 2.0,
-                 max_levels: Optional[int] = None, chunk_elements: int = DEFAULT_CHUNK_ELEMENTS):
+                 max_levels: Optional[int] = None, chunk_elements: Optional[int] = DEFAULT_CHUNK_ELEMENTS):
         super().__init__()
         if max_levels is not None and max_levels < 1:
             raise ValueError(f"max_levels must be >= 1 or None, got {max_levels}")
@@ -85,7 +85,7 @@ class LocalAttention(GlobalHierarchicalAttention):
     (from the sparse kernel maps) or the ``k`` nearest neighbours of point tokens. It is GHA truncated
     to its first level (thesis 7.3.1)."""
 
-    def __init__(self, kernel_size: int = 3, k: int = 16, chunk_elements: int = DEFAULT_CHUNK_ELEMENTS):
+    def __init__(self, kernel_size: int = 3, k: int = 16, chunk_elements: Optional[int] = DEFAULT_CHUNK_ELEMENTS):
         super().__init__(kernel_size=kernel_size, k=k, max_levels=1, chunk_elements=chunk_elements)
 
     def extra_repr(self) -> str:

@@ -27,8 +27,14 @@ import torch
 
 from .index_ops import transpose_table
 
-# Upper bound on elements of one transient [chunk, K, H, E] gather (fp32: 4 bytes each).
-DEFAULT_CHUNK_ELEMENTS = 1 << 24
+#: Upper bound on elements of one transient ``[chunk, K, H, E]`` gather, per device type. On CPU a
+#: chunk of 2**21 (8 MiB of fp32) stays in cache between its gather and its products: one level of
+#: 20k tokens x 27 neighbours x 4 heads x 16 channels took 440 ms forward + backward on one thread
+#: against 895 ms with 2**24 chunks (2**20: 435 ms, 2**18: 487 ms). On CUDA, larger chunks mean
+#: fewer launches.
+CHUNK_ELEMENTS = {"cpu": 1 << 21, "cuda": 1 << 24}
+#: ``chunk_elements=None``: the device's entry of ``CHUNK_ELEMENTS`` (2**24 on other devices).
+DEFAULT_CHUNK_ELEMENTS = None
 
 
 def _chunk_rows(n: int, k: int, h: int, e: int, budget: int) -> int:
@@ -38,6 +44,12 @@ def _chunk_rows(n: int, k: int, h: int, e: int, budget: int) -> int:
 def _gather(x: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
     """Head-major gather: ``x [H, M, ...]``, ``rows [n, K]`` -> ``[H, n, K, ...]`` (one index_select)."""
     return x.index_select(1, rows.reshape(-1)).view((x.shape[0],) + tuple(rows.shape) + tuple(x.shape[2:]))
+
+
+def _row_dot(x: torch.Tensor, rows: torch.Tensor) -> torch.Tensor:
+    """``x [H, n, E]`` . ``rows [H, n, K, E]`` -> ``[H, n, K]``, as ``x[1, E] @ rows^T[E, K]`` batched: on
+    CPU about 3x faster than ``rows[K, E] @ x[E, 1]`` (a batch of matrix-vector products)."""
+    return torch.matmul(x.unsqueeze(-2), rows.transpose(-1, -2)).squeeze(-2)
 
 
 def _no_autocast(device: torch.device):
@@ -81,7 +93,7 @@ class _NeighborhoodAttention(torch.autograd.Function):
                 ids = idx[a:b]
                 valid = ids >= 0                                                   # [n, K]
                 safe = ids.clamp(min=0)
-                s = torch.matmul(_gather(kh, safe), qh[:, a:b].unsqueeze(-1)).squeeze(-1)   # [H, n, K]
+                s = _row_dot(qh[:, a:b], _gather(kh, safe))                         # [H, n, K]
                 s = s.to(acc).mul_(scale).masked_fill_(~valid, float("-inf"))
                 m = s.amax(dim=-1)                                                 # [H, n]
                 m_safe = torch.where(torch.isfinite(m), m, torch.zeros_like(m))
@@ -122,10 +134,10 @@ class _NeighborhoodAttention(torch.autograd.Function):
                 valid = ids >= 0
                 safe = ids.clamp(min=0)
                 kg = _gather(kh, safe).to(acc)                                     # [H, n, K, E]
-                s = torch.matmul(kg, qh[:, a:b].to(acc).unsqueeze(-1)).squeeze(-1).mul_(scale)
+                s = _row_dot(qh[:, a:b].to(acc), kg).mul_(scale)
                 s = s.masked_fill_(~valid, float("-inf"))
                 p = torch.exp(s - m_safe[:, a:b].unsqueeze(-1))                    # [H, n, K]
-                gpd = torch.matmul(_gather(vh, safe).to(acc), gyh[:, a:b].unsqueeze(-1)).squeeze(-1)
+                gpd = _row_dot(gyh[:, a:b], _gather(vh, safe).to(acc))
                 if dropout_p > 0:
                     keep = _dropout_keep(p.shape, dropout_p, seed, ci, dev) / (1.0 - dropout_p)
                     pd_all[:, a:b] = p * keep
@@ -163,7 +175,8 @@ class _NeighborhoodAttention(torch.autograd.Function):
 
 def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, idx: torch.Tensor,
                            scale: float, dropout_p: float = 0.0,
-                           chunk_elements: int = DEFAULT_CHUNK_ELEMENTS, idx_t: Optional[torch.Tensor] = None,
+                           chunk_elements: Optional[int] = DEFAULT_CHUNK_ELEMENTS,
+                           idx_t: Optional[torch.Tensor] = None,
                            ) -> Tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Partial softmax attention of each query over its neighbour list.
 
@@ -173,6 +186,7 @@ def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, id
         scale: logit scale (``1/sqrt(head_dim)``).
         dropout_p: attention-weight dropout (applied to the weights in ``Y`` only, so ``Y / D`` is the
             dropped-out softmax average, as in standard attention dropout).
+        chunk_elements: bound on one transient gather (None: ``CHUNK_ELEMENTS`` of the device).
         idx_t: ``index_ops.transpose_table(idx, M)``; pass it when one neighbour table serves many calls
             (computed here otherwise). Backward gathers through it instead of scattering.
     Returns:
@@ -183,6 +197,8 @@ def neighborhood_attention(q: torch.Tensor, k: torch.Tensor, v: torch.Tensor, id
         raise ValueError(f"idx must be [N={q.shape[0]}, K], got {tuple(idx.shape)}")
     if k.shape[:2] != v.shape[:2] or q.shape[1:] != k.shape[1:]:
         raise ValueError(f"shape mismatch: q {tuple(q.shape)}, k {tuple(k.shape)}, v {tuple(v.shape)}")
+    if chunk_elements is None:
+        chunk_elements = CHUNK_ELEMENTS.get(q.device.type, 1 << 24)
     seed = int(torch.randint(0, 1 << 62, (1,)).item()) if dropout_p > 0 else 0
     idx = idx.long()
     if idx_t is None:

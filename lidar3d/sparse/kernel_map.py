@@ -432,7 +432,7 @@ def submanifold_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation:
 
 
 def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: IntOr3 = 1,
-                    valid: torch.Tensor = None) -> torch.Tensor:
+                    valid: torch.Tensor = None, sorted_keys: torch.Tensor = None) -> torch.Tensor:
     """Neighbour table ``[K, N]`` of a centred odd kernel: ``T[k, i]`` = row of site ``coords[i] + offset_k``.
 
     Offsets are ordered (dx, dy, dz) lexicographically from -r to r (see ``kernel_offsets``), so
@@ -445,7 +445,8 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     last column is all -1, so the table is contiguous and flat indices ``k * (N + 1) + i`` address it
     directly; int32 (half the memory traffic of int64; every index op takes it), int64 past 2^31 sites.
     Pass a bool ``valid [K, N + 1]`` to also get the pair mask (``table >= 0``, centre row False)
-    filled from the search hits instead of a pass over the table.
+    filled from the search hits instead of a pass over the table. ``sorted_keys``: the keys of
+    ``coords`` when the caller knows they ascend (skips computing and checking them).
     """
     ks = triple(kernel_size, "kernel_size")
     dil = triple(dilation, "dilation")
@@ -460,9 +461,9 @@ def _padded_table_t(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilation: Int
     index = torch.int32 if n < (1 << 31) - 1 else torch.long
     if n == 0:
         return torch.full((K, 1), -1, dtype=index, device=device)
-    keys = coord_keys(coords)
+    keys = coord_keys(coords) if sorted_keys is None else sorted_keys
     rows = torch.arange(n, dtype=index, device=device)
-    if n == 1 or bool((keys[1:] > keys[:-1]).all()):
+    if sorted_keys is not None or n == 1 or bool((keys[1:] > keys[:-1]).all()):
         # already sorted (a voxeliser's output): sorted positions are the caller's rows
         sorted_keys, order_pad, inverse = keys, None, rows
     else:
@@ -588,11 +589,12 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     """
     ks = triple(kernel_size, "kernel_size")
     order = sort_order(coords)
+    sorted_keys = None
     if order is not None:
-        inner = build_submanifold_map(coords.index_select(0, order.order), ks, dilation)
-        return ReorderedMap(inner, order, order)
+        coords, sorted_keys = coords.index_select(0, order.order), order.sorted_keys
     valid = torch.empty((ks[0] * ks[1] * ks[2], coords.shape[0] + 1), dtype=torch.bool, device=coords.device)
-    return SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid), valid)
+    kmap = SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid, sorted_keys), valid)
+    return kmap if order is None else ReorderedMap(kmap, order, order)
 
 
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:

@@ -18,10 +18,12 @@ from .coords import coord_keys
 
 class RowOrder:
     """A permutation of ``N`` rows: ``order[s]`` is the caller row at sorted position ``s`` and
-    ``rank[r]`` the sorted position of caller row ``r`` (both int64 ``[N]``)."""
+    ``rank[r]`` the sorted position of caller row ``r`` (both int64 ``[N]``); ``sorted_keys`` the
+    sites' keys in sorted order, when known (int64 ``[N]``)."""
 
-    def __init__(self, order: torch.Tensor):
+    def __init__(self, order: torch.Tensor, sorted_keys: Optional[torch.Tensor] = None):
         self.order = order
+        self.sorted_keys = sorted_keys
         self.rank = torch.empty_like(order).scatter_(0, order, torch.arange(order.numel(), device=order.device))
 
     def to_sorted(self, rows: torch.Tensor) -> torch.Tensor:
@@ -46,7 +48,8 @@ def sort_order(coords: torch.Tensor) -> Optional[RowOrder]:
     keys = coord_keys(coords)
     if bool((keys[1:] > keys[:-1]).all()):
         return None
-    return RowOrder(torch.argsort(keys))
+    sorted_keys, order = torch.sort(keys)
+    return RowOrder(order, sorted_keys)
 
 
 class _PermuteRows(torch.autograd.Function):
