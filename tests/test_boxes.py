@@ -232,3 +232,27 @@ def test_cuda_matches_cpu():
     assert torch.allclose(box_iou_bev(a.cuda(), b.cuda()).cpu(), box_iou_bev(a, b), atol=1e-5)
     s = torch.rand(30)
     assert nms_bev(a.cuda(), s.cuda(), 0.3).cpu().tolist() == nms_bev(a, s, 0.3).tolist()
+
+
+def test_bev_intersection_skips_only_pairs_that_cannot_meet():
+    """The circumscribed-circle prefilter gives exactly the clipping of every pair: random boxes
+    (most pairs far apart) and boxes placed so that only their corners reach each other."""
+    from lidar3d.ops.boxes import _bev_intersection, _clipped_intersection, _pairwise_or_aligned
+
+    g = torch.Generator().manual_seed(3)
+    n = 120
+    spread = torch.cat([torch.rand(n, 2, generator=g) * 30, torch.zeros(n, 1), torch.rand(n, 3, generator=g) * 3 + 0.5,
+                        torch.rand(n, 1, generator=g) * 6.3], 1)
+    a, b = _pairwise_or_aligned(spread, spread, False)
+    full = _clipped_intersection(a, b)
+    assert torch.equal(_bev_intersection(a, b), full) and 0 < int((full > 0).sum()) < n * n // 4
+    # two unit squares rotated 45 degrees, corners facing along x: they overlap while the centre
+    # distance is below sqrt(2) (the sum of the two circumradii), and are disjoint beyond it
+    gaps = torch.tensor([1.40, 1.41, 1.4142, 1.4143, 1.42, 1.5])
+    sq = torch.tensor([0.0, 0.0, 0.0, 1.0, 1.0, 1.0, math.pi / 4])
+    left = sq.expand(len(gaps), 7).clone()
+    right = left.clone()
+    right[:, 0] = gaps
+    inter = _bev_intersection(left, right)
+    assert torch.equal(inter, _clipped_intersection(left, right))
+    assert (inter[:3] > 0).all() and (inter[4:] == 0).all()

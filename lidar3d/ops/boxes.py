@@ -157,7 +157,25 @@ def _pairwise_or_aligned(a: torch.Tensor, b: torch.Tensor, aligned: bool) -> Tup
 
 
 def _bev_intersection(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """BEV intersection area for aligned box lists ``a, b [P, 7+]`` -> ``[P]`` (chunked)."""
+    """BEV intersection area for aligned box lists ``a, b [P, 7+]`` -> ``[P]`` (chunked).
+
+    Only pairs whose circumscribed circles meet can overlap; the polygon clipping runs on those
+    alone (in NMS most of the N x N pairs are far apart: 500 boxes over a KITTI frame took 0.8 s
+    with every pair clipped), the others are exactly 0.
+    """
+    reach = 0.5 * (torch.hypot(a[:, 3], a[:, 4]) + torch.hypot(b[:, 3], b[:, 4]))
+    near = torch.hypot(a[:, 0] - b[:, 0], a[:, 1] - b[:, 1]) <= reach * (1 + 1e-5) + 1e-6
+    if not bool(near.all()):
+        rows = near.nonzero().squeeze(1)
+        out = a.new_zeros(a.shape[0])
+        if rows.numel():
+            out[rows] = _clipped_intersection(a.index_select(0, rows), b.index_select(0, rows))
+        return out
+    return _clipped_intersection(a, b)
+
+
+def _clipped_intersection(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """:func:`_bev_intersection` by polygon clipping of every pair."""
     out = []
     for s in range(0, a.shape[0], _PAIR_CHUNK):
         aa, bb = a[s:s + _PAIR_CHUNK], b[s:s + _PAIR_CHUNK]

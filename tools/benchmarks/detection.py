@@ -1,4 +1,5 @@
-"""End-to-end detection latency per frame (batch 1): voxelisation / sampling, network, decoding, NMS.
+"""End-to-end detection latency per frame (batch 1), and CenterPoint's time by stage: voxelisation,
+VFE, sparse encoder, BEV backbone + FPN, head, decode + NMS (with the dense part's GFLOP/s against sgemm).
 
 Cases (real scans where ../shared/data has them, otherwise a same-sized synthetic stand-in):
   * CenterPoint (KITTI config) on KITTI frame 000000 (~120k points), with and without GHA;
@@ -66,6 +67,69 @@ def room_points() -> (np.ndarray, str):
     return np.asarray(room["points"], dtype=np.float32), "SimRooms room, 40k points"
 
 
+STAGES = ["voxelize", "VFE", "sparse encoder", "BEV backbone + FPN", "head", "decode + NMS"]
+
+
+def _sgemm_gflops(repeat: int = 7) -> float:
+    """GFLOP/s of a 1024^3 fp32 matmul on this machine and thread count."""
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    return 2 * 1024 ** 3 / median_time(lambda: a @ b, repeat) / 1e9
+
+
+def dense_flops(modules, run) -> int:
+    """FLOPs (2 per multiply-add) of every Conv2d / ConvTranspose2d in ``modules`` during ``run()``."""
+    total = [0]
+
+    def hook(m, inputs, out):
+        if isinstance(m, torch.nn.ConvTranspose2d):   # each input pixel meets the whole kernel
+            pixels = inputs[0].shape[0] * inputs[0].shape[2] * inputs[0].shape[3]
+        else:
+            pixels = out.shape[0] * out.shape[2] * out.shape[3]
+        per_pixel = m.in_channels // m.groups * m.out_channels * m.kernel_size[0] * m.kernel_size[1]
+        total[0] += 2 * pixels * per_pixel
+
+    handles = [m.register_forward_hook(hook) for mod in modules for m in mod.modules()
+               if isinstance(m, (torch.nn.Conv2d, torch.nn.ConvTranspose2d))]
+    try:
+        run()
+    finally:
+        for h in handles:
+            h.remove()
+    return total[0]
+
+
+def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
+    """Median seconds of each stage of a CenterPoint ``predict`` (``STAGES``), each timed on the
+    previous stage's output; VFE = the voxel encoder minus its voxelisation, decode + NMS = the head's
+    ``predict`` minus its forward. Also ``dense GFLOP`` of the BEV backbone, FPN and head convs."""
+    vn, head = model.backbone, model.head
+    pts = model._points(batch)
+    out: Dict[str, float] = {}
+    with torch.no_grad():
+        t_vox = median_time(lambda: vn.voxel_encoder._voxelize(pts), repeat, device=device)
+        t_enc = median_time(lambda: vn.voxel_encoder(pts, 1), repeat, device=device)
+        voxels = vn.voxel_encoder(pts, 1)
+        out["voxelize"], out["VFE"] = t_vox, max(0.0, t_enc - t_vox)
+        out["sparse encoder"] = median_time(lambda: vn.middle_encoder(voxels), repeat, device=device)
+        bev = vn.middle_encoder(voxels)
+
+        def dense():
+            feats = vn.backbone(bev)
+            feats = vn.neck(feats) if vn.neck is not None else feats[-1]
+            if model.neck is not None:
+                feats = model.neck(feats)
+            return feats
+        out["BEV backbone + FPN"] = median_time(dense, repeat, device=device)
+        feats = dense()
+        t_head = median_time(lambda: head(feats), repeat, device=device)
+        t_pred = median_time(lambda: head.predict(feats), repeat, device=device)
+        out["head"], out["decode + NMS"] = t_head, max(0.0, t_pred - t_head)
+        modules = [m for m in (vn.backbone, vn.neck, model.neck, head) if m is not None]
+        out["dense GFLOP"] = (dense_flops(modules, lambda: head(dense()))) / 1e9
+        out["dense s"] = out["BEV backbone + FPN"] + out["head"]
+    return out
+
+
 def run(args) -> Dict[str, object]:
     from lidar3d.config import Config
     from lidar3d.datasets.collate import collate
@@ -74,6 +138,7 @@ def run(args) -> Dict[str, object]:
     device = torch.device(args.device)
     loaders = dict(kitti=kitti_points, jrdb=jrdb_points, scannet=room_points)
     rows: List[Dict[str, object]] = []
+    stage_rows: List[Dict[str, object]] = []
     for case in [c.strip() for c in args.cases.split(",") if c.strip()]:
         if case not in CASES:
             raise KeyError(f"unknown case {case!r}; known: {sorted(CASES)}")
@@ -96,12 +161,26 @@ def run(args) -> Dict[str, object]:
             t = median_time(step, repeat=args.repeat, warmup=1, device=device)
             rows.append(dict(model=name, config=os.path.basename(cfg_path), input=source, points=int(p.shape[0]),
                              ms_per_frame=1000 * t))
+            if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: where the time goes
+                st = centerpoint_stages(model, batch, args.repeat, device)
+                stage_rows.append(dict(model=name, input=source.split(",")[0],
+                                       **{f"{k} ms": 1000 * st[k] for k in STAGES},
+                                       **{"sum ms": 1000 * sum(st[k] for k in STAGES),
+                                          "dense GFLOP": st["dense GFLOP"],
+                                          "dense GFLOP/s": st["dense GFLOP"] / st["dense s"]}))
+                print(stage_rows[-1], flush=True)
             print(rows[-1], flush=True)
     body = ("End-to-end `model.predict` on one frame (batch 1), untrained weights (timing does not depend on "
             "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up.\n\n"
             + markdown_table(rows, ["model", "config", "input", "points", "ms_per_frame"]))
+    if stage_rows and device.type == "cpu":
+        gemm = _sgemm_gflops()
+        body += ("\nCenterPoint by stage (each stage timed alone on the previous one's output, medians; "
+                 "`dense GFLOP`: the BEV backbone, FPN and head convolutions; `dense GFLOP/s` = dense GFLOP / "
+                 f"(BEV backbone + FPN + head time); sgemm 1024^3 on this machine: {gemm:.0f} GFLOP/s):\n\n"
+                 + markdown_table(stage_rows))
     if not args.no_write:
         write_section("Detection latency (CenterPoint, 3DETR)", body,
                       f"python tools/benchmark.py detection --threads {args.threads} --repeat {args.repeat} --cases {args.cases} "
                       f"--device {args.device}")
-    return dict(rows=rows)
+    return dict(rows=rows, stages=stage_rows)
