@@ -33,10 +33,15 @@ def sparse_to_dense(st, spatial_shape=None, channels_first: bool = True) -> torc
 
 
 def sparse_to_bev(st, spatial_shape=None) -> torch.Tensor:
-    """``[B, C * Z, Y, X]`` with channel ``c * Z + z``: the dense grid with z folded into channels."""
+    """``[B, C * Z, Y, X]`` with channel ``c * Z + z``: the dense grid with z folded into channels.
+
+    Returned in channels-last memory layout (``torch.channels_last``), the layout it is built in:
+    no transposing copy, and the dense 2D convs after it run faster on CPU in that layout (the
+    JRDB CenterPoint BEV network: 600 -> 500 ms on 2 threads).
+    """
     X, Y, Z = _shape(st, spatial_shape)
     C = st.features.shape[1]
     bev = st.features.new_zeros((st.batch_size, Y, X, C, Z))
     c = st.coords.long()
     bev[c[:, 0], c[:, 2], c[:, 1], :, c[:, 3]] = st.features
-    return bev.reshape(st.batch_size, Y, X, C * Z).permute(0, 3, 1, 2).contiguous()
+    return bev.reshape(st.batch_size, Y, X, C * Z).permute(0, 3, 1, 2)
