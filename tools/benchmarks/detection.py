@@ -102,6 +102,8 @@ def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
     """Median seconds of each stage of a CenterPoint ``predict`` (``STAGES``), each timed on the
     previous stage's output; VFE = the voxel encoder minus its voxelisation, decode + NMS = the head's
     ``predict`` minus its forward. Also ``dense GFLOP`` of the BEV backbone, FPN and head convs."""
+    from lidar3d.sparse import SparseTensor
+
     vn, head = model.backbone, model.head
     pts = model._points(batch)
     out: Dict[str, float] = {}
@@ -110,7 +112,10 @@ def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
         t_enc = median_time(lambda: vn.voxel_encoder(pts, 1), repeat, device=device)
         voxels = vn.voxel_encoder(pts, 1)
         out["voxelize"], out["VFE"] = t_vox, max(0.0, t_enc - t_vox)
-        out["sparse encoder"] = median_time(lambda: vn.middle_encoder(voxels), repeat, device=device)
+        # a fresh SparseTensor per call: kernel maps cached on ``voxels`` would be reused otherwise
+        fresh = lambda: SparseTensor(voxels.features, voxels.coords, voxels.stride, batch_size=voxels.batch_size,  # noqa: E731
+                                     spatial_shape=voxels.spatial_shape)
+        out["sparse encoder"] = median_time(lambda: vn.middle_encoder(fresh()), repeat, device=device)
         bev = vn.middle_encoder(voxels)
 
         def dense():

@@ -20,6 +20,11 @@ ATTENTION = {
 
 
 def add_arguments(parser):
+    parser.add_argument("--vs-spconv", action="store_true",
+                        help="time lidar3d's MinkUNet against the same U-Net built with spconv layers instead")
+    parser.add_argument("--inputs", default="5:40000,2:40000,2:150000",
+                        help="--vs-spconv inputs, comma-separated VOXEL_CM:POINTS")
+    parser.add_argument("--block", type=int, default=2, help="--vs-spconv: timed calls per library and round")
     parser.add_argument("--depths", default="18,34", help="MinkUNet depths (comma separated)")
     parser.add_argument("--attention", default="none,local,gha", help="subset of none,local,gha")
     parser.add_argument("--points", type=int, default=200000, help="points sampled in the room")
@@ -51,7 +56,135 @@ def _model(depth, attention, voxel_size):
                       head=dict(type="SegHead")), MODELS)
 
 
+STAGE_MODULES = ["stem", "stem_bn"] + [f"{m}.{i}" for i in range(4) for m in ("down", "down_bn", "enc")] \
+    + [f"{m}.{i}" for i in range(4) for m in ("up", "up_bn", "dec")]
+
+
+def _stage_timer(net):
+    """Forward hooks summing the wall time of each module of ``STAGE_MODULES`` (eval on CPU is
+    synchronous; on CUDA each hook synchronises); what they leave out is the ReLUs and concats."""
+    spent, start, handles = {}, {}, []
+    for name in STAGE_MODULES:
+        module = net.get_submodule(name)
+
+        def pre(m, inputs, name=name):
+            sync()
+            start[name] = time.perf_counter()
+
+        def post(m, inputs, out, name=name):
+            sync()
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - start[name]
+        handles += [module.register_forward_pre_hook(pre), module.register_forward_hook(post)]
+    return spent, handles
+
+
+def _stage_rows(spent_ours, spent_sp, total_ours, total_sp):
+    """Per-stage milliseconds: stem, strided convs, encoder stages, inverse convs, decoder stages,
+    BN of the stem / strided / inverse convs, and the rest (ReLU, concat)."""
+    groups = [("stem conv", ["stem"])] + [(f"strided conv {i + 1}", [f"down.{i}"]) for i in range(4)] \
+        + [(f"encoder stage {i + 1}", [f"enc.{i}"]) for i in range(4)] \
+        + [(f"inverse conv {i + 1}", [f"up.{i}"]) for i in range(4)] \
+        + [(f"decoder stage {i + 1}", [f"dec.{i}"]) for i in range(4)] \
+        + [("BN after stem / strided / inverse", ["stem_bn"] + [f"{m}.{i}" for i in range(4) for m in ("down_bn", "up_bn")])]
+    rows = []
+    for label, names in groups:
+        a, b = sum(spent_ours[n] for n in names), sum(spent_sp[n] for n in names)
+        rows.append(dict(part=label, ours_ms=1e3 * a, spconv_ms=1e3 * b, ratio=a / b if b else None))
+    rest_a, rest_b = total_ours - sum(spent_ours.values()), total_sp - sum(spent_sp.values())
+    rows.append(dict(part="ReLU + concat (rest)", ours_ms=1e3 * rest_a, spconv_ms=1e3 * rest_b,
+                     ratio=rest_a / rest_b if rest_b > 0 else None))
+    return rows
+
+
+def _vs_spconv(args):
+    """lidar3d MinkUNet vs the same U-Net on spconv: eval forward and train step, side by side."""
+    import sys
+    from benchmarks.sparse import _spconv
+    from benchmarks.spconv_unet import build_spconv_unet
+    from lidar3d.models.backbones.minkunet import DEPTHS, MinkUNet
+    from lidar3d.ops.voxelize import voxelize
+    from lidar3d.registry import DATASETS, build
+    from lidar3d.sparse import SparseTensor
+
+    spconv = _spconv()
+    if spconv is None:
+        raise RuntimeError("models --vs-spconv needs spconv: pip install -r requirements/bench.txt")
+    device = torch.device(args.device)
+    inputs = [tuple(float(v) for v in item.split(":")) for item in args.inputs.split(",")]
+    rows, stages = [], []
+    for depth in [int(d) for d in args.depths.split(",")]:
+        for voxel_cm, points in inputs:
+            ds = build(dict(type="SimRooms", split="val", num_samples=args.scene + 1, num_points=int(points)), DATASETS)
+            pts = torch.as_tensor(ds[args.scene]["points"]).float()
+            vox = voxelize(torch.cat([pts.new_zeros(len(pts), 1), pts], 1), [voxel_cm / 100] * 3, None)
+            coords, feats = vox.coords.to(device), vox.features.to(device)
+            torch.manual_seed(0)
+            ours = MinkUNet(in_channels=feats.shape[1], depth=depth).to(device)
+            ref = build_spconv_unet(spconv.pytorch if hasattr(spconv, "pytorch") else spconv, feats.shape[1],
+                                    DEPTHS[depth], ours.planes).to(device)
+            params = sum(p.numel() for p in ours.parameters())
+            assert params == sum(p.numel() for p in ref.parameters()), "the two U-Nets differ"
+            ind = coords[:, [0, 3, 2, 1]].contiguous()
+            shape = (coords[:, 1:].max(0).values + 1).tolist()[::-1]
+
+            def make(lib):
+                if lib == "ours":
+                    return SparseTensor(feats, coords)
+                return spconv.SparseConvTensor(feats, ind, shape, 1)
+
+            def call(lib, train):
+                net = ours if lib == "ours" else ref
+                net.train(train)
+                if train:
+                    net(make(lib)).features.square().mean().backward()
+                    return
+                with torch.no_grad():
+                    net(make(lib))
+            row = dict(model=f"MinkUNet{depth}", voxel_cm=voxel_cm, points=int(points), voxels=len(coords),
+                       params_M=params / 1e6)
+            for case, train in (("eval", False), ("train", True)):
+                times = {"ours": [], "spconv": []}
+                for r in range(args.repeat):
+                    for lib in (("ours", "spconv") if r % 2 == 0 else ("spconv", "ours")):
+                        call(lib, train)           # untimed: the other library's OpenMP workers settle
+                        times[lib] += [median_time(lambda: call(lib, train), repeat=1, warmup=0, device=device)
+                                       for _ in range(args.block)]
+                med = {k: sorted(v)[len(v) // 2] for k, v in times.items()}
+                row[f"{case}_ours_ms"], row[f"{case}_spconv_ms"] = 1e3 * med["ours"], 1e3 * med["spconv"]
+                row[f"{case}_ratio"] = med["ours"] / med["spconv"]
+            # eval-forward breakdown: one hooked call per library after the timed ones
+            spent, total = {}, {}
+            for lib, net in (("ours", ours), ("spconv", ref)):
+                call(lib, False)
+                spent[lib], handles = _stage_timer(net)
+                t0 = time.perf_counter()
+                call(lib, False)
+                sync()
+                total[lib] = time.perf_counter() - t0
+                for h in handles:
+                    h.remove()
+            for srow in _stage_rows(spent["ours"], spent["spconv"], total["ours"], total["spconv"]):
+                stages.append(dict(model=row["model"], input=f"{voxel_cm:g} cm, {int(points) // 1000}k", **srow))
+            rows.append(row)
+            print(rows[-1], flush=True)
+    if not args.no_write:
+        body = (f"lidar3d `MinkUNet(depth)` against the same U-Net written with spconv {getattr(spconv, '__version__', '2.x')} "
+                f"layers (`tools/benchmarks/spconv_unet.py`: same modules and parameter count), device {device.type}, "
+                f"{torch.get_num_threads()} threads, batch 1, SimRooms val scene {args.scene} voxelised at each size. "
+                "`eval`: no-grad forward; `train`: forward + backward of a feature loss; each builds every kernel "
+                f"map in the call, as a real step does. Medians of {args.repeat} rounds x {args.block} calls, the "
+                "libraries alternating in blocks (one untimed call per block); ratio = ours / spconv (< 1 is "
+                "faster).\n\n" + markdown_table(rows)
+                + "\nEval forward by part (one forward with per-module hooks, after the timed calls; the stages "
+                  "include their blocks' BN and ReLU):\n\n" + markdown_table(stages))
+        write_section("Whole networks: MinkUNet vs spconv", body,
+                      "python tools/benchmark.py models " + " ".join(sys.argv[2:]))
+    return dict(rows=rows, stages=stages)
+
+
 def run(args):
+    if args.vs_spconv:
+        return _vs_spconv(args)
     from lidar3d.datasets.collate import move_to
     from lidar3d.sparse import downsample_coords
 

@@ -23,7 +23,6 @@ from torch import nn
 
 from ...registry import ATTENTION, BACKBONES, build
 from ...sparse.modules import SparseBatchNorm  # safe with 0 or 1 voxels in training
-from ...sparse.conv import SubMConv3d
 from ...sparse.conv import SparseConv3d, SparseInverseConv3d, SubMConv3d
 from ...attention.tokens import Tokens
 
