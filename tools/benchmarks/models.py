@@ -96,6 +96,33 @@ def _stage_rows(spent_ours, spent_sp, total_ours, total_sp):
     return rows
 
 
+def write_vs_spconv(rows, stages, info, command):
+    """The docs section of ``--vs-spconv``: the timing table, and the eval forward by part with one
+    column per network and input (``ours / spconv ms``, ratio)."""
+    cases = list(dict.fromkeys((r["model"], r["input"]) for r in stages))
+    parts = list(dict.fromkeys(r["part"] for r in stages))
+    cell = {(r["model"], r["input"], r["part"]): r for r in stages}
+    pivot = []
+    for part in parts:
+        row = dict(part=part)
+        for model, inp in cases:
+            r = cell[(model, inp, part)]
+            ratio = f" ({r['ratio']:.2f})" if r["ratio"] is not None else ""
+            row[f"{model.replace('MinkUNet', 'MU')} {inp}"] = f"{r['ours_ms']:.0f} / {r['spconv_ms']:.0f}{ratio}"
+        pivot.append(row)
+    body = (f"lidar3d `MinkUNet(depth)` against the same U-Net written with spconv {info['version']} layers "
+            f"(`tools/benchmarks/spconv_unet.py`: same modules and parameter count), device {info['device']}, "
+            f"{info['threads']} threads, batch 1, SimRooms val scene {info['scene']} voxelised at each size. "
+            "`eval`: no-grad forward; `train`: forward + backward of a feature loss; each builds every kernel "
+            f"map in the call, as a real step does. Medians of {info['repeat']} rounds x {info['block']} calls, "
+            "the libraries alternating in blocks (one untimed call per block); ratio = ours / spconv (< 1 is "
+            "faster).\n\n" + markdown_table(rows)
+            + "\nEval forward by part, `ours / spconv` ms (ratio), MU = MinkUNet: one forward per library with "
+              "per-module hooks, after the timed calls; a stage includes its blocks' convs, BN and ReLU:\n\n"
+            + markdown_table(pivot))
+    write_section("Whole networks: MinkUNet vs spconv", body, command)
+
+
 def _vs_spconv(args):
     """lidar3d MinkUNet vs the same U-Net on spconv: eval forward and train step, side by side."""
     import sys
@@ -168,17 +195,10 @@ def _vs_spconv(args):
             rows.append(row)
             print(rows[-1], flush=True)
     if not args.no_write:
-        body = (f"lidar3d `MinkUNet(depth)` against the same U-Net written with spconv {getattr(spconv, '__version__', '2.x')} "
-                f"layers (`tools/benchmarks/spconv_unet.py`: same modules and parameter count), device {device.type}, "
-                f"{torch.get_num_threads()} threads, batch 1, SimRooms val scene {args.scene} voxelised at each size. "
-                "`eval`: no-grad forward; `train`: forward + backward of a feature loss; each builds every kernel "
-                f"map in the call, as a real step does. Medians of {args.repeat} rounds x {args.block} calls, the "
-                "libraries alternating in blocks (one untimed call per block); ratio = ours / spconv (< 1 is "
-                "faster).\n\n" + markdown_table(rows)
-                + "\nEval forward by part (one forward with per-module hooks, after the timed calls; the stages "
-                  "include their blocks' BN and ReLU):\n\n" + markdown_table(stages))
-        write_section("Whole networks: MinkUNet vs spconv", body,
-                      "python tools/benchmark.py models " + " ".join(sys.argv[2:]))
+        write_vs_spconv(rows, stages, dict(version=getattr(spconv, "__version__", "2.x"), device=device.type,
+                                           threads=torch.get_num_threads(), scene=args.scene, repeat=args.repeat,
+                                           block=args.block),
+                        "python tools/benchmark.py models " + " ".join(sys.argv[2:]))
     return dict(rows=rows, stages=stages)
 
 

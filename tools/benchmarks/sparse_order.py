@@ -39,6 +39,13 @@ def _side_by_side(fns, args, device):
     return {k: sorted(v)[len(v) // 2] for k, v in times.items()}
 
 
+def _row(what, voxels, case, seconds):
+    row = dict(what=what, voxels=voxels, case=case, sorted_ms=1e3 * seconds["sorted"],
+               random_ms=1e3 * seconds["random"], ratio=seconds["random"] / seconds["sorted"])
+    print(row, flush=True)
+    return row
+
+
 def _conv_rows(n, args, device):
     from benchmarks.surface_scene import surface_voxels
     from lidar3d.sparse import SparseTensor, SubMConv3d, coord_keys
@@ -67,10 +74,7 @@ def _conv_rows(n, args, device):
                 with torch.no_grad():
                     conv(SparseTensor(f, co) if case == "fresh" else base)
             fns[order] = call
-        t = _side_by_side(fns, args, device)
-        rows.append(dict(what=f"SubMConv3d {c}->{c}", voxels=len(coords), case=case, sorted_ms=1e3 * t["sorted"],
-                         random_ms=1e3 * t["random"], ratio=t["random"] / t["sorted"]))
-        print(rows[-1], flush=True)
+        rows.append(_row(f"SubMConv3d {c}->{c}", len(coords), case, _side_by_side(fns, args, device)))
     return rows
 
 
@@ -100,10 +104,7 @@ def _network_rows(args, device):
                 with torch.no_grad():
                     net(SparseTensor(f, co))
             fns[order] = call
-        t = _side_by_side(fns, args, device)
-        rows.append(dict(what=f"MinkUNet{args.depth}", voxels=len(coords), case=case, sorted_ms=1e3 * t["sorted"],
-                         random_ms=1e3 * t["random"], ratio=t["random"] / t["sorted"]))
-        print(rows[-1], flush=True)
+        rows.append(_row(f"MinkUNet{args.depth}", len(coords), case, _side_by_side(fns, args, device)))
     return rows
 
 
