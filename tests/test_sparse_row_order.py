@@ -22,6 +22,7 @@ def test_sorted_sites_get_a_plain_map_and_unsorted_ones_a_reordered_map():
     assert sort_order(c) is None and isinstance(build_submanifold_map(c), SubmanifoldMap)
     km = build_submanifold_map(c[perm])
     assert isinstance(km, ReorderedMap) and isinstance(km.inner, SubmanifoldMap)
+    assert isinstance(build_submanifold_map(c[perm], 1), SubmanifoldMap)   # 1x1x1: rows are independent
     assert torch.equal(c[perm][km.in_order.order], c)              # order lists the caller rows sorted
     assert torch.equal(km.in_order.order[km.in_order.rank], torch.arange(len(c)))
 

@@ -588,7 +588,8 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     sites sorted, so the conv costs the same in any row order (see :mod:`.row_order`).
     """
     ks = triple(kernel_size, "kernel_size")
-    order = sort_order(coords)
+    # a 1x1x1 kernel connects each site to itself only: row order cannot matter
+    order = sort_order(coords) if ks != (1, 1, 1) else None
     sorted_keys = None
     if order is not None:
         coords, sorted_keys = coords.index_select(0, order.order), order.sorted_keys
