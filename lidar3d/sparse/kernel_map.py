@@ -598,6 +598,19 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     return kmap if order is None else ReorderedMap(kmap, order, order)
 
 
+def _unique_inverse(keys: torch.Tensor) -> Tuple[torch.Tensor, torch.Tensor]:
+    """``torch.unique(keys, sorted=True, return_inverse=True)`` by one sort and a running count
+    (on CPU several times faster for hundreds of thousands of keys)."""
+    if keys.numel() == 0:
+        return keys, keys.new_zeros(0)
+    sorted_keys, order = torch.sort(keys)
+    starts = torch.ones_like(sorted_keys, dtype=torch.bool)
+    torch.ne(sorted_keys[1:], sorted_keys[:-1], out=starts[1:])
+    group = torch.cumsum(starts, 0).sub_(1)
+    inverse = torch.empty_like(group).scatter_(0, order, group)
+    return sorted_keys[starts], inverse
+
+
 def conv_output_shape(spatial_shape, kernel_size, stride, padding, dilation) -> Tuple[int, int, int]:
     """Dense output extent ``floor((D + 2p - d (k - 1) - 1) / s) + 1`` per axis (x, y, z)."""
     return tuple((d_ + 2 * p - dl * (k - 1) - 1) // s + 1
@@ -629,27 +642,28 @@ def build_strided_map(coords: torch.Tensor, kernel_size: IntOr3, stride: IntOr3,
     limit = conv_output_shape(spatial_shape, ks, st, pd, dl) if spatial_shape is not None else None
     c = coords.long()
     outs, oks = [], []
-    for axis in range(3):
+    for axis in range(3):                            # [k_axis, N] per axis, contiguous
         k = torch.arange(ks[axis], device=device)
-        num = c[:, axis + 1, None] + pd[axis] - k[None, :] * dl[axis]   # [N, k_axis]
+        num = c[None, :, axis + 1] + pd[axis] - k[:, None] * dl[axis]
         ok = (num % st[axis] == 0) & (num >= 0)
         o = torch.div(num, st[axis], rounding_mode="floor")
         if limit is not None:
             ok &= o < limit[axis]
         outs.append(o)
         oks.append(ok)
-    valid = oks[0][:, :, None, None] & oks[1][:, None, :, None] & oks[2][:, None, None, :]   # [N, kx, ky, kz]
-    b = c[:, 0, None, None, None].expand(n, *ks)
-    cand = torch.stack([b,
-                        outs[0][:, :, None, None].expand(n, *ks),
-                        outs[1][:, None, :, None].expand(n, *ks),
-                        outs[2][:, None, None, :].expand(n, *ks)], -1).reshape(n, K, 4)
-    valid = valid.reshape(n, K)
-    vt = valid.t()                                   # [K, N], so nonzero groups pairs by offset
-    k_ids, in_idx = vt.nonzero(as_tuple=True)
-    keys = coord_keys(cand[in_idx, k_ids])
-    out_keys, out_idx = torch.unique(keys, sorted=True, return_inverse=True)
+    # [kx, ky, kz, N] -> [K, N]: offset-major, so nonzero lists pairs grouped by offset
+    vt = (oks[0][:, None, None, :] & oks[1][None, :, None, :] & oks[2][None, None, :, :]).view(K, n)
+    # the key of a candidate output (b, ox, oy, oz) is b F^3 + ox F^2 + oy F + oz + const (coord_keys):
+    # a broadcast sum over the kernel axes, with no [N, K, 4] candidate tensor
+    field = offset_key(0, 1, 0)
+    base = coord_keys(torch.stack([c[:, 0]] + [c.new_zeros(n)] * 3, 1))          # b F^3 + const, [N]
+    keys_kn = (base[None, None, None, :] + outs[0][:, None, None, :] * (field * field)
+               + outs[1][None, :, None, :] * field + outs[2][None, None, :, :])
+    flat = vt.view(-1).nonzero().squeeze(1)          # k * N + input row, ascending
+    in_idx = torch.remainder(flat, n) if n else flat
+    keys = keys_kn.view(-1).index_select(0, flat)
+    out_keys, out_idx = _unique_inverse(keys)
     counts = vt.sum(1)
     ptr = [0] + torch.cumsum(counts, 0).tolist()
-    kmap = KernelMap(in_idx, out_idx.reshape(-1), ptr, n, out_keys.numel(), K, sorted_by="in")
+    kmap = KernelMap(in_idx, out_idx, ptr, n, out_keys.numel(), K, sorted_by="in")
     return keys_to_coords(out_keys), kmap
