@@ -358,7 +358,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         body = family.notes + "\n\n" + family_table(name, family, records)
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
-                f"iterations' own time per run (one torch thread, two runs at a time on the 2-core machine).\n"
+                f"iterations' own time per run (one torch thread, two runs at a time on the 2-core machine, " \
+                f"which trains 1.4-1.6x the iterations per second of one two-thread run: docs/benchmarks.md, " \
+                f"\"Two one-thread trainings against one two-thread training\").\n"
         if family.per_class_prefix:
             body += f"\nPer-class {family.per_class_prefix.rstrip('/')} on test (mean over seeds):\n\n" + \
                     per_class_table(name, family, records)
@@ -375,8 +377,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         with open(zoo_md) as f:
             text = f.read()
         info = machine_info()
-        results = ("## Results\n\n" f"Machine: {info['cpu']}, {info['cores']} cores, torch {info['torch']}, "
-                   f"{time.strftime('%Y-%m-%d')}; the commit of each run is in its record of the machine-readable "
+        results = ("## Results\n\n" f"Tables collected on {info['cpu']}, {info['cores']} cores, torch {info['torch']}, "
+                   f"{time.strftime('%Y-%m-%d')} (runs of earlier days may have trained on another 2-core machine, "
+                   "which moves `train min`); the commit of each run is in its record of the machine-readable "
                    "`docs/results/zoo.json`. `python tools/benchmark.py zoo --families F [--rows R] [--seeds S]` "
                    "trains (or resumes) and evaluates any row and rewrites its records; `--collect` only "
                    "evaluates finished runs.\n\n" + "\n".join(zoo_sections))
