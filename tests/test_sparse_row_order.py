@@ -4,7 +4,7 @@ import torch
 from lidar3d.models.backbones.minkunet import MinkUNet
 from lidar3d.sparse import SparseTensor, SubMConv3d, SubmanifoldMap, build_submanifold_map, coord_keys, submanifold_table
 from lidar3d.sparse.kernel_map import _padded_table_t
-from lidar3d.sparse.row_order import ReorderedMap, sort_order
+from lidar3d.sparse.row_order import ReorderedMap, caller_rows, sort_order, sorted_rows
 
 
 def _sites(n=3000, seed=0):
@@ -78,6 +78,11 @@ def test_minkunet_output_rows_follow_the_input_order():
         a = net(SparseTensor(feats, c)).features
         b = net(SparseTensor(feats[perm], c[perm])).features
     torch.testing.assert_close(b, a[perm], rtol=1e-4, atol=1e-5)
+    shuffled = SparseTensor(feats[perm], c[perm])
+    with torch.no_grad():
+        out = net(shuffled)
+    # sorted once at the entry: no kernel map was built on the unsorted sites
+    assert torch.equal(out.coords, shuffled.coords) and not shuffled.cache.entries
     net.train()
     grads = []
     for coords, f in [(c, feats), (c[perm], feats[perm])]:
@@ -86,3 +91,14 @@ def test_minkunet_output_rows_follow_the_input_order():
         grads.append(f.grad)
     # batch-norm statistics sum in another order, so only float rounding differs
     torch.testing.assert_close(grads[1], grads[0][perm], rtol=1e-3, atol=1e-4)
+
+
+def test_sorted_rows_and_caller_rows_round_trip():
+    c, perm = _sites(seed=4)
+    x = SparseTensor(torch.randn(len(c), 3), c[perm], batch_size=2)
+    xs, order = sorted_rows(x)
+    assert torch.equal(xs.coords, c) and torch.equal(xs.features, x.features[order.order])
+    back = caller_rows(xs, x, order)
+    assert torch.equal(back.features, x.features) and back.coords is x.coords and back.cache is x.cache
+    same, none = sorted_rows(SparseTensor(torch.zeros(len(c), 1), c))
+    assert none is None and torch.equal(same.coords, c)

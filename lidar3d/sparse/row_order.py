@@ -124,3 +124,26 @@ class ReorderedMap:
                 table = self.in_order.caller_index(table)
             self.table = table
         return self.table
+
+
+def sorted_rows(x):
+    """``(x_sorted, order)``: the SparseTensor ``x`` with rows sorted by (batch, x, y, z), and the
+    :class:`RowOrder` that undoes it (``x`` itself and None when already sorted). A network that
+    sorts once at its entry and calls :func:`caller_rows` at its exit permutes the rows twice per
+    forward instead of twice per conv on the unsorted sites."""
+    from .sparse_tensor import SparseTensor
+
+    order = sort_order(x.coords)
+    if order is None:
+        return x, None
+    return SparseTensor(order.to_sorted(x.features), x.coords.index_select(0, order.order), x.stride,
+                        batch_size=x.batch_size, spatial_shape=x.spatial_shape), order
+
+
+def caller_rows(out, x, order: Optional[RowOrder]):
+    """``out`` (on the sorted sites of :func:`sorted_rows`) back on ``x``'s rows, in ``x``'s order."""
+    from .sparse_tensor import SparseTensor
+
+    if order is None:
+        return out
+    return SparseTensor(order.to_caller(out.features), x.coords, out.stride, x.cache, x.batch_size, x.spatial_shape)

@@ -24,6 +24,7 @@ from torch import nn
 from ...registry import ATTENTION, BACKBONES, build
 from ...sparse.modules import SparseBatchNorm  # safe with 0 or 1 voxels in training
 from ...sparse.conv import SparseConv3d, SparseInverseConv3d, SubMConv3d
+from ...sparse.row_order import caller_rows, sorted_rows
 from ...attention.tokens import Tokens
 
 DEPTHS = {14: (1, 1, 1, 1, 1, 1, 1, 1), 18: (2, 2, 2, 2, 2, 2, 2, 2), 34: (2, 3, 4, 6, 2, 2, 2, 2)}
@@ -143,7 +144,12 @@ class MinkUNet(nn.Module):
         return x.replace_feature(self.attention(tokens).features)
 
     def forward(self, x):
-        """``SparseTensor`` (stride 1, ``[N, in_channels]``) -> SparseTensor on the same rows, ``[N, out_channels]``."""
+        """``SparseTensor`` (stride 1, ``[N, in_channels]``) -> SparseTensor on the same rows, ``[N, out_channels]``.
+
+        Rows in any order: the network runs on them sorted and returns them in the caller's order.
+        """
+        given = x
+        x, order = sorted_rows(x)
         x = relu(self.stem_bn(self.stem(x)))
         skips = [x]
         for down, bn, stage in zip(self.down, self.down_bn, self.enc):
@@ -155,4 +161,4 @@ class MinkUNet(nn.Module):
             x = stage(x.replace_feature(torch.cat([x.features, skip.features], 1)))
             if self.attention is not None and self.dec_strides[i] == self.attention_stride and x.num_voxels:
                 x = self._attend(x)
-        return x
+        return caller_rows(x, given, order)

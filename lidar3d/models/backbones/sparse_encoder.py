@@ -17,6 +17,7 @@ from ...registry import ATTENTION, BACKBONES, build
 from ...sparse.conv import SparseConv3d, SubMConv3d
 from ...sparse.kernel_map import conv_output_shape
 from ...sparse.modules import SparseBatchNorm, SparseReLU, SparseSequential
+from ...sparse.row_order import sorted_rows
 from ...sparse import SparseTensor
 from ...attention.tokens import Tokens
 
@@ -90,7 +91,7 @@ class SparseEncoder(nn.Module):
         elif tuple(x.spatial_shape) != self.sparse_shape:
             raise ValueError(f"SparseEncoder: input spatial_shape {tuple(x.spatial_shape)} != configured "
                              f"sparse_shape {self.sparse_shape}")
-        x = self.conv_input(x)
+        x = self.conv_input(sorted_rows(x)[0])     # the BEV output does not depend on the row order
         for stage in self.stages:
             x = stage(x)
         if self.attention is not None and x.num_voxels:
