@@ -1,15 +1,12 @@
 """The detection benchmark's CenterPoint stage breakdown and its dense-conv FLOP count."""
 import os
-import sys
 
 import numpy as np
 import torch
+from _benchmark_args import load
 
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(REPO, "tools"))
-from benchmarks import detection  # noqa: E402
-
-sys.path.pop(0)
+detection = load("detection")
 
 
 def test_dense_flops_counts_conv_and_transposed_conv_multiply_adds():

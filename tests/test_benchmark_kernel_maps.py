@@ -1,21 +1,11 @@
 """The kernel-map benchmark builds every map of its table on the KITTI-grid voxels."""
-import argparse
-import os
-import sys
+from _benchmark_args import load, parse
 
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(REPO, "tools"))
-from benchmarks import kernel_maps  # noqa: E402
-
-sys.path.pop(0)
+kernel_maps = load("kernel_maps")
 
 
 def test_kernel_maps_times_each_case_on_the_same_voxels():
-    parser = argparse.ArgumentParser()
-    kernel_maps.add_arguments(parser)
-    args = parser.parse_args(["--repeat", "1"])
-    args.no_write = True
-    rows = kernel_maps.run(args)["rows"]
+    rows = kernel_maps.run(parse(kernel_maps, ["--repeat", "1"]))["rows"]
     assert [r["map"] for r in rows] == [name for name, _ in kernel_maps.CASES]
     assert len({r["voxels"] for r in rows}) == 1 and rows[0]["voxels"] > 1000
     assert all(r["ms"] > 0 for r in rows)

@@ -1,21 +1,12 @@
 """The input-row-order benchmark runs both orders of the same sites and reports their ratio."""
-import argparse
-import os
-import sys
+from _benchmark_args import load, parse
 
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(REPO, "tools"))
-from benchmarks import sparse_order  # noqa: E402
-
-sys.path.pop(0)
+sparse_order = load("sparse_order")
 
 
 def test_sparse_order_times_both_orders_of_every_case():
-    parser = argparse.ArgumentParser()
-    sparse_order.add_arguments(parser)
-    args = parser.parse_args(["--sizes", "2000", "--points", "3000", "--depth", "14", "--repeat", "1", "--block", "1",
-                              "--device", "cpu"])
-    args.no_write = True
+    args = parse(sparse_order, ["--sizes", "2000", "--points", "3000", "--depth", "14", "--repeat", "1",
+                                "--block", "1", "--device", "cpu"])
     rows = sparse_order.run(args)["rows"]
     assert [(r["what"], r["case"]) for r in rows] == [
         ("SubMConv3d 32->32", "fresh"), ("SubMConv3d 32->32", "cached"), ("SubMConv3d 32->32", "fwd_bwd"),

@@ -1,15 +1,10 @@
 """The threads benchmark reads a run's time per iteration from its log.jsonl."""
 import json
-import os
-import sys
 
 import pytest
+from _benchmark_args import load
 
-REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
-sys.path.insert(0, os.path.join(REPO, "tools"))
-from benchmarks import threads  # noqa: E402
-
-sys.path.pop(0)
+threads = load("threads")
 
 
 def test_seconds_per_iter_is_the_logged_mean_at_the_last_iteration(tmp_path):
