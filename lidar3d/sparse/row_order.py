@@ -6,6 +6,8 @@ row order every gather misses cache and the search needs extra indirections (on 
 100k voxels in random order took about twice as long). So a map of unsorted sites is built on the
 sites sorted, and a conv through it permutes the features into that order, runs, and permutes the
 result back: two row gathers instead of a slower conv. The caller sees rows in its own order.
+A network does better still by sorting once at its entry (:func:`sorted_rows`) and restoring the
+caller's order once at its exit (:func:`caller_rows`).
 """
 from __future__ import annotations
 
@@ -38,7 +40,8 @@ class RowOrder:
         """Sorted-position indices (any shape, -1 = none) -> caller rows (-1 kept)."""
         padded = torch.cat([self.order, self.order.new_full((1,), -1)])
         index = sorted_index.long()
-        return padded.index_select(0, torch.where(index < 0, self.order.numel(), index).view(-1)).view(index.shape)
+        flat = torch.where(index < 0, self.order.numel(), index).reshape(-1)
+        return padded.index_select(0, flat).view(index.shape)
 
 
 def sort_order(coords: torch.Tensor) -> Optional[RowOrder]:
