@@ -1,4 +1,4 @@
-"""Attention benchmark (issue 4): training memory and forward+backward time of one attention block.
+"""Attention benchmark: training memory and forward+backward time of one attention block.
 
 Thesis setting (ch. 7.4.1, fig. 7.5): 6 layers, c = 256, c_f = 128, 8 heads, 3x3x3 windows, on
 surface-like voxel sets of N tokens, for Full, Local, BigBird and GHA.
@@ -177,7 +177,7 @@ def run(args):
                 "(training memory); `time_s`: median wall time of forward+backward incl. topology; `cpu_s`: "
                 "process CPU time of the same (the fair number on a shared machine); ratios are GHA / Local.\n\n"
                 + markdown_table(rows, cols) + f"\n![attention memory]({os.path.relpath(fig_path, os.path.join(REPO, 'docs'))})\n")
-        write_section("Attention blocks (issue 4)", body, "python tools/benchmark.py attention " + _argv(args))
+        write_section("Attention blocks", body, "python tools/benchmark.py attention " + _argv(args))
     return result
 
 
