@@ -4,7 +4,7 @@ import torch
 from lidar3d.models.backbones.minkunet import MinkUNet
 from lidar3d.sparse import SparseTensor, SubMConv3d, SubmanifoldMap, build_submanifold_map, coord_keys, submanifold_table
 from lidar3d.sparse.kernel_map import _padded_table_t
-from lidar3d.sparse.row_order import ReorderedMap, caller_rows, sort_order, sorted_rows
+from lidar3d.sparse.row_order import ReorderedMap, caller_rows, sort_keys, sorted_rows
 
 
 def _sites(n=3000, seed=0):
@@ -19,7 +19,10 @@ def _sites(n=3000, seed=0):
 
 def test_sorted_sites_get_a_plain_map_and_unsorted_ones_a_reordered_map():
     c, perm = _sites()
-    assert sort_order(c) is None and isinstance(build_submanifold_map(c), SubmanifoldMap)
+    keys, order = sort_keys(c)
+    assert order is None and torch.equal(keys, coord_keys(c)) and isinstance(build_submanifold_map(c), SubmanifoldMap)
+    keys, order = sort_keys(c[perm])
+    assert torch.equal(keys, coord_keys(c))                        # ascending keys of the shuffled sites
     km = build_submanifold_map(c[perm])
     assert isinstance(km, ReorderedMap) and isinstance(km.inner, SubmanifoldMap)
     assert isinstance(build_submanifold_map(c[perm], 1), SubmanifoldMap)   # 1x1x1: rows are independent

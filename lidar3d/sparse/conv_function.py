@@ -182,11 +182,11 @@ def sparse_conv(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, t
     if features.shape[0] != (kmap.n_out if transposed else kmap.n_in):
         raise ValueError(f"features have {features.shape[0]} rows but the kernel map expects "
                          f"{kmap.n_out if transposed else kmap.n_in}")
+    src_order = dst_order = None
+    if isinstance(kmap, ReorderedMap):
+        (src_order, dst_order), kmap = kmap.orders(transposed), kmap.inner
     with torch.autocast(features.device.type, enabled=False):
-        if not isinstance(kmap, ReorderedMap):
-            return SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap, transposed)
-        src_order, dst_order = kmap.orders(transposed)
         if src_order is not None:
             features = src_order.to_sorted(features)
-        out = SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap.inner, transposed)
-        return dst_order.to_caller(out) if dst_order is not None else out
+        out = SparseConvFunction.apply(features.contiguous(), weight.to(features.dtype), kmap, transposed)
+    return dst_order.to_caller(out) if dst_order is not None else out

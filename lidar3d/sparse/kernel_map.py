@@ -18,7 +18,7 @@ import numpy as np
 import torch
 
 from .coords import IntOr3, coord_keys, keys_to_coords, offset_key, triple
-from .row_order import ReorderedMap, sort_order
+from .row_order import ReorderedMap, sort_keys
 
 
 class KernelMap:
@@ -589,12 +589,11 @@ def build_submanifold_map(coords: torch.Tensor, kernel_size: IntOr3 = 3, dilatio
     """
     ks = triple(kernel_size, "kernel_size")
     # a 1x1x1 kernel connects each site to itself only: row order cannot matter
-    order = sort_order(coords) if ks != (1, 1, 1) else None
-    sorted_keys = None
+    keys, order = sort_keys(coords) if ks != (1, 1, 1) else (None, None)
     if order is not None:
-        coords, sorted_keys = coords.index_select(0, order.order), order.sorted_keys
+        coords = coords.index_select(0, order.order)
     valid = torch.empty((ks[0] * ks[1] * ks[2], coords.shape[0] + 1), dtype=torch.bool, device=coords.device)
-    kmap = SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid, sorted_keys), valid)
+    kmap = SubmanifoldMap(_padded_table_t(coords, ks, dilation, valid, keys), valid)
     return kmap if order is None else ReorderedMap(kmap, order, order)
 
 

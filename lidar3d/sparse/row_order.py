@@ -20,12 +20,10 @@ from .coords import coord_keys
 
 class RowOrder:
     """A permutation of ``N`` rows: ``order[s]`` is the caller row at sorted position ``s`` and
-    ``rank[r]`` the sorted position of caller row ``r`` (both int64 ``[N]``); ``sorted_keys`` the
-    sites' keys in sorted order, when known (int64 ``[N]``)."""
+    ``rank[r]`` the sorted position of caller row ``r`` (both int64 ``[N]``)."""
 
-    def __init__(self, order: torch.Tensor, sorted_keys: Optional[torch.Tensor] = None):
+    def __init__(self, order: torch.Tensor):
         self.order = order
-        self.sorted_keys = sorted_keys
         self.rank = torch.empty_like(order).scatter_(0, order, torch.arange(order.numel(), device=order.device))
 
     def to_sorted(self, rows: torch.Tensor) -> torch.Tensor:
@@ -44,15 +42,14 @@ class RowOrder:
         return padded.index_select(0, flat).view(index.shape)
 
 
-def sort_order(coords: torch.Tensor) -> Optional[RowOrder]:
-    """The :class:`RowOrder` that sorts ``coords [N, 4]`` by (batch, x, y, z); None if already sorted."""
-    if coords.shape[0] < 2:
-        return None
+def sort_keys(coords: torch.Tensor) -> Tuple[torch.Tensor, Optional[RowOrder]]:
+    """``(keys, order)``: the packed keys (``coord_keys``) of ``coords [N, 4]`` in ascending order,
+    and the :class:`RowOrder` that sorts the rows by (batch, x, y, z) (None if they are sorted)."""
     keys = coord_keys(coords)
-    if bool((keys[1:] > keys[:-1]).all()):
-        return None
-    sorted_keys, order = torch.sort(keys)
-    return RowOrder(order, sorted_keys)
+    if coords.shape[0] < 2 or bool((keys[1:] > keys[:-1]).all()):
+        return keys, None
+    keys, order = torch.sort(keys)
+    return keys, RowOrder(order)
 
 
 class _PermuteRows(torch.autograd.Function):
@@ -136,11 +133,12 @@ def sorted_rows(x):
     forward instead of twice per conv on the unsorted sites."""
     from .sparse_tensor import SparseTensor
 
-    order = sort_order(x.coords)
+    _, order = sort_keys(x.coords)
     if order is None:
         return x, None
+    # a fresh map cache for the new row order, sharing x's map state (indice keys, build counts)
     return SparseTensor(order.to_sorted(x.features), x.coords.index_select(0, order.order), x.stride,
-                        batch_size=x.batch_size, spatial_shape=x.spatial_shape), order
+                        x.cache.child(), x.batch_size, x.spatial_shape), order
 
 
 def caller_rows(out, x, order: Optional[RowOrder]):

@@ -36,6 +36,12 @@ def median_time(fn: Callable[[], object], repeat: int = 5, warmup: int = 1, devi
     return statistics.median(times)
 
 
+def sgemm_gflops(repeat: int = 7) -> float:
+    """GFLOP/s of a 1024^3 fp32 matmul at the current thread count: the machine's reference rate."""
+    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
+    return 2 * 1024 ** 3 / median_time(lambda: a @ b, repeat) / 1e9
+
+
 def machine_info() -> Dict[str, str]:
     cpu = platform.processor() or platform.machine()
     try:

@@ -16,7 +16,7 @@ from typing import Dict, List
 import numpy as np
 import torch
 
-from .common import REPO, markdown_table, median_time, write_section
+from .common import REPO, markdown_table, median_time, sgemm_gflops, write_section
 
 SHARED = os.path.normpath(os.path.join(REPO, "..", "shared", "data"))
 
@@ -68,12 +68,6 @@ def room_points() -> (np.ndarray, str):
 
 
 STAGES = ["voxelize", "VFE", "sparse encoder", "BEV backbone + FPN", "head", "decode + NMS"]
-
-
-def _sgemm_gflops(repeat: int = 7) -> float:
-    """GFLOP/s of a 1024^3 fp32 matmul on this machine and thread count."""
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    return 2 * 1024 ** 3 / median_time(lambda: a @ b, repeat) / 1e9
 
 
 def dense_flops(modules, run) -> int:
@@ -179,7 +173,7 @@ def run(args) -> Dict[str, object]:
             "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up.\n\n"
             + markdown_table(rows, ["model", "config", "input", "points", "ms_per_frame"]))
     if stage_rows and device.type == "cpu":
-        gemm = _sgemm_gflops()
+        gemm = sgemm_gflops()
         body += ("\nCenterPoint by stage (each stage timed alone on the previous one's output, medians; "
                  "`dense GFLOP`: the BEV backbone, FPN and head convolutions; `dense GFLOP/s` = dense GFLOP / "
                  f"(BEV backbone + FPN + head time); sgemm 1024^3 on this machine: {gemm:.0f} GFLOP/s):\n\n"

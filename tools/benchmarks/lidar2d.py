@@ -10,10 +10,9 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
 import torch
 
-from benchmarks.common import markdown_table, median_time, write_section
+from benchmarks.common import markdown_table, median_time, sgemm_gflops, write_section
 
 VARIANTS = {
     "DROW T=1 (thesis)": ("configs/lidar2d/drow_t1_sim2d.py", []),
@@ -101,11 +100,6 @@ def _time_variant(name, model, scans, angles, repeat, onnx: bool):
     return row
 
 
-def _sgemm(repeat):
-    a, b = torch.randn(1024, 1024), torch.randn(1024, 1024)
-    return 2 * 1024 ** 3 / median_time(lambda: a @ b, repeat) / 1e9
-
-
 def run(args):
     rows = []
     data = {p: _scans(p) for p in ("drow", "jrdb")}
@@ -116,7 +110,7 @@ def run(args):
         for preset in ("drow", "jrdb"):
             scans, angles = data[preset]
             rows.append(_time_variant(name, model, scans, angles, args.repeat, not args.no_onnx))
-    gemm = _sgemm(args.repeat)
+    gemm = sgemm_gflops(args.repeat)
     cols = ["model", "beams", "centres", "GFLOP", "cutout ms", "network ms", "GFLOP/s", "SPAAM ms", "SPAAM %",
             "post ms", "end-to-end ms", "FPS", "ORT network ms", "ORT end-to-end ms", "ORT FPS"]
     body = (f"Streaming, batch 1, {torch.get_num_threads()} threads; sgemm 1024^3 on this machine: "

@@ -44,6 +44,18 @@ def _scene(args):
     return collate([dict(points=s["points"], pts_semantic_mask=s["pts_semantic_mask"])])
 
 
+def room_voxels(scene: int, points: int, voxel_size: float, device):
+    """``(coords int32 [V, 4], features [V, 6])``: SimRooms val room ``scene`` of ``points`` points,
+    voxelised (batch 1, mean of the points per voxel) at ``voxel_size`` metres, on ``device``."""
+    from lidar3d.ops.voxelize import voxelize
+    from lidar3d.registry import DATASETS, build
+
+    ds = build(dict(type="SimRooms", split="val", num_samples=scene + 1, num_points=int(points)), DATASETS)
+    pts = torch.as_tensor(ds[scene]["points"]).float()
+    vox = voxelize(torch.cat([pts.new_zeros(len(pts), 1), pts], 1), [voxel_size] * 3, None)
+    return vox.coords.to(device), vox.features.to(device)
+
+
 def _model(depth, attention, voxel_size):
     from lidar3d.registry import MODELS, build
 
@@ -125,30 +137,26 @@ def write_vs_spconv(rows, stages, info, command):
 
 def _vs_spconv(args):
     """lidar3d MinkUNet vs the same U-Net on spconv: eval forward and train step, side by side."""
+    import importlib.metadata
     import sys
     from benchmarks.sparse import _spconv
     from benchmarks.spconv_unet import build_spconv_unet
     from lidar3d.models.backbones.minkunet import DEPTHS, MinkUNet
-    from lidar3d.ops.voxelize import voxelize
-    from lidar3d.registry import DATASETS, build
     from lidar3d.sparse import SparseTensor
 
-    spconv = _spconv()
+    spconv = _spconv()     # the spconv.pytorch module
     if spconv is None:
         raise RuntimeError("models --vs-spconv needs spconv: pip install -r requirements/bench.txt")
     device = torch.device(args.device)
     inputs = [tuple(float(v) for v in item.split(":")) for item in args.inputs.split(",")]
+    rooms = {inp: room_voxels(args.scene, int(inp[1]), inp[0] / 100, device) for inp in inputs}
     rows, stages = [], []
     for depth in [int(d) for d in args.depths.split(",")]:
         for voxel_cm, points in inputs:
-            ds = build(dict(type="SimRooms", split="val", num_samples=args.scene + 1, num_points=int(points)), DATASETS)
-            pts = torch.as_tensor(ds[args.scene]["points"]).float()
-            vox = voxelize(torch.cat([pts.new_zeros(len(pts), 1), pts], 1), [voxel_cm / 100] * 3, None)
-            coords, feats = vox.coords.to(device), vox.features.to(device)
+            coords, feats = rooms[(voxel_cm, points)]
             torch.manual_seed(0)
             ours = MinkUNet(in_channels=feats.shape[1], depth=depth).to(device)
-            ref = build_spconv_unet(spconv.pytorch if hasattr(spconv, "pytorch") else spconv, feats.shape[1],
-                                    DEPTHS[depth], ours.planes).to(device)
+            ref = build_spconv_unet(spconv, feats.shape[1], DEPTHS[depth], ours.planes).to(device)
             params = sum(p.numel() for p in ours.parameters())
             assert params == sum(p.numel() for p in ref.parameters()), "the two U-Nets differ"
             ind = coords[:, [0, 3, 2, 1]].contiguous()
@@ -195,7 +203,7 @@ def _vs_spconv(args):
             rows.append(row)
             print(rows[-1], flush=True)
     if not args.no_write:
-        write_vs_spconv(rows, stages, dict(version=getattr(spconv, "__version__", "2.x"), device=device.type,
+        write_vs_spconv(rows, stages, dict(version=importlib.metadata.version("spconv"), device=device.type,
                                            threads=torch.get_num_threads(), scene=args.scene, repeat=args.repeat,
                                            block=args.block),
                         "python tools/benchmark.py models " + " ".join(sys.argv[2:]))

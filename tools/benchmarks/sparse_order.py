@@ -79,15 +79,11 @@ def _conv_rows(n, args, device):
 
 
 def _network_rows(args, device):
+    from benchmarks.models import room_voxels
     from lidar3d.models.backbones.minkunet import MinkUNet
-    from lidar3d.ops.voxelize import voxelize
-    from lidar3d.registry import DATASETS, build
     from lidar3d.sparse import SparseTensor
 
-    ds = build(dict(type="SimRooms", split="val", num_samples=2, num_points=args.points), DATASETS)
-    pts = torch.as_tensor(ds[1]["points"]).float()
-    v = voxelize(torch.cat([pts.new_zeros(len(pts), 1), pts], 1), [0.05] * 3, None)
-    coords, feats = v.coords.to(device), v.features.to(device)
+    coords, feats = room_voxels(1, args.points, 0.05, device)
     perm = torch.randperm(len(coords), generator=torch.Generator().manual_seed(0)).to(device)
     torch.manual_seed(0)
     net = MinkUNet(in_channels=feats.shape[1], depth=args.depth).to(device)
