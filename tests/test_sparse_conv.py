@@ -193,3 +193,22 @@ def test_one_cpu_thread_never_tiles(monkeypatch):
     torch.testing.assert_close(first, second)
     kmap = x.submanifold_map(3, 1)
     assert not any(key[0] == "tiled" for key in getattr(kmap, "inner", kmap)._groups)
+
+
+def test_convs_of_any_width_share_one_chunk_layout():
+    """The chunk budget is in pairs, not channels: convs of 3->8, 8->96 and 96->300 channels through
+    one submanifold map build one forward layout between them (a channel-dependent budget would
+    build three), except past 256 channels where the buffer cap takes over."""
+    from lidar3d.sparse import conv_function
+
+    x = _sparse_input(c_in=3)
+    widths = [(3, 8), (8, 96), (96, 256)]
+    y = x
+    with torch.no_grad():
+        for c_in, c_out in widths:
+            y = SubMConv3d(c_in, c_out, 3)(y)
+    kmap = x.submanifold_map(3, 1)
+    groups = getattr(kmap, "inner", kmap)._groups
+    chunk_layouts = [key for key in groups if key[0] == "chunks"]
+    assert chunk_layouts == [("chunks", False, conv_function.CHUNK_PAIRS)]
+    assert conv_function.chunk_pairs(300, 300) == conv_function.BUFFER_ELEMENTS // 300 < conv_function.CHUNK_PAIRS

@@ -4,7 +4,7 @@ For every kernel offset ``k`` with pairs ``(in_rows, out_rows)``::
 
     out[out_rows] += features[in_rows] @ weight[k]
 
-Destination rows are processed in chunks of at most ~``BUFFER_ELEMENTS / C_out`` pairs: for
+Destination rows are processed in chunks of at most ~``CHUNK_PAIRS`` pairs: for
 every offset, the pairs whose destination falls in the chunk (a contiguous range, since pairs are
 kept sorted by destination within each offset) are gathered and multiplied into one small
 cache-resident buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
@@ -18,7 +18,7 @@ tiled layout, where a chunk's per-offset GEMMs are one ``bmm`` over equal row ti
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
 and in/out swapped; the weight gradient is ``features[in_rows].T @ grad[out_rows]`` per offset.
 Only the input features and the weight are saved, so memory is linear in the number of voxels,
-and the reused scratch buffer is bounded by ``BUFFER_ELEMENTS``.
+and the reused scratch buffers are bounded by ``BUFFER_ELEMENTS``.
 """
 from __future__ import annotations
 
@@ -28,9 +28,17 @@ import torch.nn.functional as F
 from .kernel_map import KernelMap
 from .row_order import ReorderedMap
 
-#: Pair rows x output channels of one destination chunk's buffer (8 MiB of float32, cache-sized;
-#: 2**20..2**22 measured best for 20k-300k voxels, 32-64 channels).
-BUFFER_ELEMENTS = 1 << 21
+#: Pairs per destination chunk, the same for every conv, so that all the convs through one map
+#: share one chunk layout (built once per map and direction). A budget in pairs rather than in
+#: buffer bytes keeps the per-offset GEMMs of wide convs long (about 2.4k rows each): against a
+#: budget of 2**21 / C pairs, MinkUNet18 ran 0.87x (eval) and 0.74-0.86x (train step) at 5 cm
+#: and 0.80x (train) at 2 cm / 125k voxels (2 CPU threads). Single convs of 32-256 channels
+#: measured best or within noise at 2**16 over 2**14..2**19 pairs.
+CHUNK_PAIRS = 1 << 16
+
+#: Elements of one chunk buffer at most (64 MiB of float32): convs wider than
+#: ``BUFFER_ELEMENTS / CHUNK_PAIRS`` = 256 channels take proportionally fewer pairs per chunk.
+BUFFER_ELEMENTS = 1 << 24
 
 #: Rows per tile of a tiled chunk layout, and the widest conv (max of C_in, C_out) that uses one.
 #: Tiled, a chunk's 26 per-offset GEMMs are one ``bmm`` (2 threads, 21 k-117 k voxels x 32-64
@@ -42,6 +50,11 @@ TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
 _workspace = {}
+
+
+def chunk_pairs(c_in: int, c_out: int) -> int:
+    """Pairs per destination chunk of a ``c_in -> c_out`` conv (see ``CHUNK_PAIRS``)."""
+    return max(256, min(CHUNK_PAIRS, BUFFER_ELEMENTS // max(1, c_in, c_out)))
 
 
 def _buffer(like: torch.Tensor, role: str, rows: int, cols: int) -> torch.Tensor:
@@ -82,7 +95,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
             torch.mm(grad_weight_from.t(), features, out=grad_w[kmap.identity_offset])
     else:
         out = features.new_zeros((n_dst, c_out))
-    budget = max(256, BUFFER_ELEMENTS // max(1, c_in, c_out))
+    budget = chunk_pairs(c_in, c_out)
     tile = None
     if max(c_in, c_out) <= TILE_MAX_CHANNELS and (features.device.type != "cpu" or torch.get_num_threads() > 1):
         tile = TILE_ROWS
