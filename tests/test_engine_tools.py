@@ -46,3 +46,17 @@ def test_unknown_override_is_an_error_naming_the_key(tmp_path):
     Config(toy_config(tmp_path)).dump(str(tmp_path / "toy.py"))
     with pytest.raises(ConfigError, match=r"optimizer\.lrr.*did you mean \['lr'\]"):
         _tool("train")([str(tmp_path / "toy.py"), "--device", "cpu", "--cfg-options", "optimizer.lrr=0.1"])
+
+
+def test_fuse_conv_bn_flag_loads_the_checkpoint_first(tmp_path, capsys):
+    """``tools/test.py --fuse-conv-bn`` loads the weights, folds, then evaluates: the same metrics."""
+    Config(toy_config(tmp_path / "unused")).dump(str(tmp_path / "toy.py"))
+    work = tmp_path / "work"
+    _tool("train")([str(tmp_path / "toy.py"), "--work-dir", str(work), "--device", "cpu",
+                    "--cfg-options", "train_cfg.max_epochs=1"])
+    ckpt = str(work / "epoch_1.pth")
+    plain = _tool("test")([str(tmp_path / "toy.py"), ckpt, "--device", "cpu"])
+    capsys.readouterr()
+    folded = _tool("test")([str(tmp_path / "toy.py"), ckpt, "--device", "cpu", "--fuse-conv-bn"])
+    assert "--fuse-conv-bn: folded 0 conv + BatchNorm pairs" in capsys.readouterr().err
+    assert folded == plain

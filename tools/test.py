@@ -2,11 +2,12 @@
 """Evaluate a checkpoint on the test split (``test_dataloader``/``test_evaluator``, default: the val ones).
 
     python tools/test.py CONFIG CHECKPOINT [--cfg-options k=v ...] [--out metrics.json] [--device cpu]
-                         [--threads N] [--amp]
+                         [--threads N] [--amp] [--fuse-conv-bn]
     python tools/test.py CONFIG CHECKPOINT --dump DIR          # also write every prediction into DIR
     torchrun --nproc_per_node=N tools/test.py CONFIG CHECKPOINT     # predictions gathered from all ranks
 
-Prints the metrics as JSON and, with ``--out``, writes them to that file. ``--dump`` adds a
+``--fuse-conv-bn`` folds every eval BatchNorm into the dense conv before it
+(:func:`lidar3d.models.fuse_conv_bn`): the same predictions, faster on CPU. Prints the metrics as JSON and, with ``--out``, writes them to that file. ``--dump`` adds a
 :class:`~lidar3d.evaluation.prediction_dump.PredictionDump` to the test evaluators, which writes each
 prediction in its benchmark's result format (KITTI label files, the nuScenes results JSON, DROW /
 DR-SPAAM detection files, ScanNet label files, JSON boxes; see that module).
@@ -32,6 +33,8 @@ def parse_args(argv=None):
     p.add_argument("--dump", metavar="DIR", help="also write every prediction in its benchmark's format into DIR")
     p.add_argument("--work-dir", help="work dir (default: cfg.work_dir or work_dirs/<config name>)")
     p.add_argument("--device", help="cuda, cuda:K or cpu (default: cuda when available)")
+    p.add_argument("--fuse-conv-bn", action="store_true",
+                   help="fold eval BatchNorm into the dense conv before it (same predictions, faster)")
     add_launch_arguments(p)
     return p.parse_args(argv)
 
@@ -59,7 +62,16 @@ def main(argv=None):
         add_prediction_dump(cfg, args.dump)
     apply_launch_arguments(args, cfg)
     runner = Runner.from_cfg(cfg, device=args.device)
-    metrics = runner.test(args.checkpoint)
+    checkpoint = args.checkpoint
+    if args.fuse_conv_bn:
+        from lidar3d.engine.checkpoint import load_model_weights
+        from lidar3d.models import fuse_conv_bn
+
+        load_model_weights(runner.raw_model, checkpoint, strict=True)
+        folded = fuse_conv_bn(runner.raw_model.eval())
+        print(f"--fuse-conv-bn: folded {folded} conv + BatchNorm pairs", file=sys.stderr)
+        checkpoint = None
+    metrics = runner.test(checkpoint)
     if is_main_process():
         for key in strict_json.non_finite_keys(metrics):
             print(f"note: {key} is not a number (nothing to measure, e.g. a class without ground truth); "

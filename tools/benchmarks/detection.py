@@ -132,6 +132,7 @@ def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
 def run(args) -> Dict[str, object]:
     from lidar3d.config import Config
     from lidar3d.datasets.collate import collate
+    from lidar3d.models import fuse_conv_bn
     from lidar3d.registry import MODELS, build
 
     device = torch.device(args.device)
@@ -157,20 +158,28 @@ def run(args) -> Dict[str, object]:
             def step():
                 with torch.no_grad():
                     return model.predict(batch)
-            t = median_time(step, repeat=args.repeat, warmup=1, device=device)
-            rows.append(dict(model=name, config=os.path.basename(cfg_path), input=source, points=int(p.shape[0]),
-                             ms_per_frame=1000 * t))
-            if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: where the time goes
-                st = centerpoint_stages(model, batch, args.repeat, device)
-                stage_rows.append(dict(model=name, input=source.split(",")[0],
-                                       **{f"{k} ms": 1000 * st[k] for k in STAGES},
-                                       **{"sum ms": 1000 * sum(st[k] for k in STAGES),
-                                          "dense GFLOP": st["dense GFLOP"],
-                                          "dense GFLOP/s": st["dense GFLOP"] / st["dense s"]}))
-                print(stage_rows[-1], flush=True)
-            print(rows[-1], flush=True)
+            variants = [name]
+            if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: also with its dense conv + BN folded
+                variants.append(f"{name}, conv+BN folded")
+            for variant in variants:
+                if variant != name:
+                    fuse_conv_bn(model)
+                t = median_time(step, repeat=args.repeat, warmup=1, device=device)
+                rows.append(dict(model=variant, config=os.path.basename(cfg_path), input=source,
+                                 points=int(p.shape[0]), ms_per_frame=1000 * t))
+                if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: where the time goes
+                    st = centerpoint_stages(model, batch, args.repeat, device)
+                    stage_rows.append(dict(model=variant, input=source.split(",")[0],
+                                           **{f"{k} ms": 1000 * st[k] for k in STAGES},
+                                           **{"sum ms": 1000 * sum(st[k] for k in STAGES),
+                                              "dense GFLOP": st["dense GFLOP"],
+                                              "dense GFLOP/s": st["dense GFLOP"] / st["dense s"]}))
+                    print(stage_rows[-1], flush=True)
+                print(rows[-1], flush=True)
     body = ("End-to-end `model.predict` on one frame (batch 1), untrained weights (timing does not depend on "
-            "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up.\n\n"
+            "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up. "
+            "`conv+BN folded`: the same model, timed right after, with `lidar3d.models.fuse_conv_bn` applied "
+            "(each eval BatchNorm folded into the dense conv before it; the outputs are the same).\n\n"
             + markdown_table(rows, ["model", "config", "input", "points", "ms_per_frame"]))
     if stage_rows and device.type == "cpu":
         gemm = sgemm_gflops()
