@@ -30,13 +30,16 @@ def _at(dense, coords):
 @pytest.mark.parametrize("tiling", ["untiled", "tiled", "small_tiles"])
 @pytest.mark.parametrize("ks,dil", [(1, 1), (3, 1), (5, 1), (3, 2), ((3, 1, 5), (2, 1, 1))])
 def test_subm_matches_dense_conv3d(ks, dil, tiling, monkeypatch):
-    """Forward and gradients against F.conv3d. A map's first conv is untiled (one mm per offset);
-    later convs through it run its tiled layout (one bmm per chunk; 256-row tiles, or 4-row ones
+    """Forward and gradients against F.conv3d. A map's first conv is untiled (one mm per offset;
+    kept so here for k5 maps too, which otherwise tile at once); later convs through it run its tiled layout (one bmm per chunk; 256-row tiles, or 4-row ones
     so that segments span several tiles)."""
     import lidar3d.sparse.conv_function as conv_function
+    import lidar3d.sparse.kernel_map as kernel_map
     monkeypatch.setattr(torch, "get_num_threads", lambda: 2)   # one CPU thread never tiles
     if tiling == "small_tiles":
         monkeypatch.setattr(conv_function, "TILE_ROWS", 4)
+    if tiling == "untiled":              # k5 maps would tile from their first conv
+        monkeypatch.setattr(kernel_map, "EAGER_TILE_MIN_OFFSETS", 10 ** 6)
     torch.manual_seed(0)
     x = _sparse_input()
     conv = SubMConv3d(3, 4, ks, dilation=dil, bias=True)
@@ -212,3 +215,24 @@ def test_convs_of_any_width_share_one_chunk_layout():
     chunk_layouts = [key for key in groups if key[0] == "chunks"]
     assert chunk_layouts == [("chunks", False, conv_function.CHUNK_PAIRS)]
     assert conv_function.chunk_pairs(300, 300) == conv_function.BUFFER_ELEMENTS // 300 < conv_function.CHUNK_PAIRS
+
+
+def test_large_kernels_run_tiled_from_their_first_conv(monkeypatch):
+    """A k5 map (125 offsets) gets its tiled layout on the first conv (2 threads), a k3 map not;
+    the k5 result equals the untiled computation."""
+    from lidar3d.sparse import conv_function, kernel_map
+
+    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)
+    x = _sparse_input(c_in=3, density=0.5)
+    conv5, conv3 = SubMConv3d(3, 4, 5), SubMConv3d(3, 4, 3)
+    with torch.no_grad():
+        tiled = conv5(x).features
+        conv3(x)
+    maps = {k: getattr(x.submanifold_map(k, 1), "inner", x.submanifold_map(k, 1)) for k in (3, 5)}
+    assert any(key[0] == "tiled" for key in maps[5]._groups)
+    assert not any(key[0] == "tiled" for key in maps[3]._groups)
+    monkeypatch.setattr(kernel_map, "EAGER_TILE_MIN_OFFSETS", 1000)
+    monkeypatch.setattr(conv_function, "TILE_MAX_CHANNELS", 0)
+    with torch.no_grad():
+        untiled = conv5(x).features
+    torch.testing.assert_close(tiled, untiled, rtol=1e-5, atol=1e-5)

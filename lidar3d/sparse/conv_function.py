@@ -10,9 +10,9 @@ kept sorted by destination within each offset) are gathered and multiplied into 
 cache-resident buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
 sorted order adds the buffer rows into the chunk's output rows. No scatter (``index_add_`` was
 about 4x slower on CPU for the reduction) and no full-size partial outputs; it runs unchanged on CUDA.
-The submanifold centre offset (identity pairs) is one dense matmul. After a map's first conv,
-convs of at most ``TILE_MAX_CHANNELS`` channels (on CUDA, or on more than one CPU thread) run its
-tiled layout, where a chunk's per-offset GEMMs are one ``bmm`` over equal row tiles (see
+The submanifold centre offset (identity pairs) is one dense matmul. After a map's first conv
+(from its first, for kernels of more than ``EAGER_TILE_MIN_OFFSETS`` offsets), convs of at most
+``TILE_MAX_CHANNELS`` channels (on CUDA, or on more than one CPU thread) run its tiled layout, where a chunk's per-offset GEMMs are one ``bmm`` over equal row tiles (see
 ``ChunkLayout.tiled``).
 
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``

@@ -21,6 +21,13 @@ from .coords import IntOr3, coord_keys, keys_to_coords, offset_key, triple
 from .row_order import ReorderedMap, sort_keys
 
 
+#: Kernels with more offsets than this run tiled from their first call: a k5 stem's 125 small
+#: GEMMs per chunk cost more than deriving the tiled layout (MinkUNet stem SubM k5 6 -> 32, a fresh
+#: map, 2 CPU threads: 52 against 66 ms at 27k voxels, 181 against 228 ms at 125k), while a k3
+#: map's first conv ran 6-16 % slower tiled (32 -> 32 channels).
+EAGER_TILE_MIN_OFFSETS = 64
+
+
 class KernelMap:
     """Input/output row pairs of one sparse conv, grouped by kernel offset.
 
@@ -135,12 +142,13 @@ class KernelMap:
 
     def conv_layout(self, transposed: bool, budget_pairs: int, tile: int = None) -> "ChunkLayout":
         """The layout one conv call runs through: the first call through a map (its only call, in
-        a fresh forward) gets the untiled :meth:`dst_chunks` layout, the cheapest to build; later
-        calls get its ``tile``-row tiled copy (:meth:`ChunkLayout.tiled`, derived once), whose
-        products are one batched GEMM per chunk."""
+        a fresh forward) gets the untiled :meth:`dst_chunks` layout, the cheapest to build, unless
+        the kernel has more than ``EAGER_TILE_MIN_OFFSETS`` offsets; later calls get its
+        ``tile``-row tiled copy (:meth:`ChunkLayout.tiled`, derived once), whose products are one
+        batched GEMM per chunk."""
         reused = ("chunks", transposed, budget_pairs) in self._groups
         layout = self.dst_chunks(transposed, budget_pairs)
-        if tile is None or not reused:
+        if tile is None or not (reused or self.kernel_volume > EAGER_TILE_MIN_OFFSETS):
             return layout
         return self.tiled_layout(transposed, budget_pairs, tile)
 
