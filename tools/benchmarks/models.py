@@ -132,7 +132,8 @@ def write_vs_spconv(rows, stages, info, command):
             + "\nEval forward by part, `ours / spconv` ms (ratio), MU = MinkUNet: one forward per library with "
               "per-module hooks, after the timed calls; a stage includes its blocks' convs, BN and ReLU:\n\n"
             + markdown_table(pivot))
-    write_section("Whole networks: MinkUNet vs spconv", body, command)
+    threads = "" if info["threads"] == 2 else f", {info['threads']} thread{'s' if info['threads'] > 1 else ''}"
+    write_section("Whole networks: MinkUNet vs spconv" + threads, body, command)
 
 
 def _vs_spconv(args):
