@@ -273,7 +273,7 @@ def test_packed_strided_and_inverse_convs_equal_the_pair_path(monkeypatch):
         return [z.features.detach()] + grads
 
     packed = run()
-    assert len(calls) == 4                    # two forwards, two backwards
+    assert len(calls) == 2                    # the strided forward and the inverse conv's backward
     kmap = x.cache.shared.indice_keys["p"][1]
     assert kmap.packed_slots is not None and kmap.packed_slots.shape == (len(x.coords),)
     assert kmap.ptr[-1] < len(x.coords)       # inputs at x = 8 have no cell in the 4-wide output

@@ -70,42 +70,28 @@ def _buffer(like: torch.Tensor, role: str, rows: int, cols: int) -> torch.Tensor
     return buf[:need].view(rows, cols)
 
 
-def apply_packed(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False,
-                 grad_weight_from: torch.Tensor = None):
-    """:func:`apply_kernel_map` for a map with ``packed_slots`` (each input feeds one output): one GEMM.
+def apply_packed(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, grad_weight_from: torch.Tensor = None):
+    """:func:`apply_kernel_map` forward through a map with ``packed_slots`` (each input feeds at
+    most one output), as one GEMM: the inputs are copied into a zeroed ``[n_out, K * C_in]`` grid at
+    their slots and the grid is multiplied by the weight as ``[K * C_in, C_out]``. In a backward pass
+    (the input gradient of an inverse conv) the weight gradient is one more GEMM on the same grid.
 
-    Forward, the inputs are copied into a zeroed ``[n_out, K * C_in]`` grid at their slots and the
-    grid is multiplied by the weight as ``[K * C_in, C_out]``. Transposed, ``features [n_out, C_in]``
-    times the weight as ``[C_in, K * C_out]`` gives every output's K candidate rows, and each input
-    site reads its slot. The weight gradient of the backward is one GEMM on the same grid. With
-    about 3 of 8 children per cell the GEMM does ~2.7x the pair flops, in one call instead of a
-    gather, a GEMM and a sum per offset: MinkUNet18 ran 0.96-0.97x (eval, train step) on 2 CPU
-    threads. On one thread the extra flops cost as much as they save (1.01-1.05x), so there the
-    per-offset path runs.
+    With about 3 of 8 children per cell the GEMM does ~2.7x the pair flops, in one call instead of a
+    gather, a GEMM and a sum per offset. Only this direction gains: the transposed one (inverse
+    conv forward, strided conv input gradient) would write all ``K`` candidate rows of every output
+    before reading a third of them, which measured 3-5x slower than the pair path at 96
+    channels, so it runs through the pairs. On one CPU thread the extra flops cost as much as they
+    save, so there the pair path runs too.
     """
     K, c_in, c_out = weight.shape
-    slots = kmap.packed_slots
     n_out = kmap.n_out
-    unread = kmap.ptr[-1] < kmap.n_in          # some inputs feed no output (slot n_out * K)
-
-    def grid_of(rows):                         # [n_out, K * C]: rows at their slots, zeros elsewhere
-        grid = rows.new_zeros((n_out * K + 1, rows.shape[1])).index_copy_(0, slots, rows)
-        return grid[:n_out * K].view(n_out, K * rows.shape[1])
-
-    grad_w = None
-    if not transposed:   # map inputs -> map outputs
-        grid = grid_of(features)
-        out = grid @ weight.reshape(K * c_in, c_out)
-        if grad_weight_from is not None:   # [n_out, c_out]: weight [K, c_in, c_out] is the layer's, transposed
-            grad_w = (grad_weight_from.t() @ grid).view(c_out, K, c_in).transpose(0, 1)
-    else:                # map outputs -> map inputs
-        cand = features @ weight.transpose(0, 1).reshape(c_in, K * c_out)
-        if unread:
-            cand = torch.cat([cand.view(n_out * K, c_out), cand.new_zeros((1, c_out))])
-        out = cand.view(-1, c_out).index_select(0, slots)
-        if grad_weight_from is not None:   # [n_in, c_out] at the map inputs
-            grad_w = (grid_of(grad_weight_from).t() @ features).view(K, c_out, c_in)
-    return out if grad_w is None else (out, grad_w.contiguous())
+    grid = features.new_zeros((n_out * K + 1, c_in)).index_copy_(0, kmap.packed_slots, features)
+    grid = grid[:n_out * K].view(n_out, K * c_in)         # row n_out * K: inputs that feed no output
+    out = grid @ weight.reshape(K * c_in, c_out)
+    if grad_weight_from is None:
+        return out
+    # grad_weight_from [n_out, c_out]; weight [K, c_in, c_out] is the layer weight transposed
+    return out, (grad_weight_from.t() @ grid).view(c_out, K, c_in).transpose(0, 1).contiguous()
 
 
 def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False,
@@ -118,8 +104,9 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     input as ``grad_weight_from`` to also get the layer's weight gradient ``[K, C_in, C_out]`` from
     the same gathered rows; the result is then ``(grad_input, grad_weight)``.
     """
-    if kmap.packed_slots is not None and (features.device.type != "cpu" or torch.get_num_threads() > 1):
-        return apply_packed(features, weight, kmap, transposed, grad_weight_from)
+    if kmap.packed_slots is not None and not transposed and (
+            features.device.type != "cpu" or torch.get_num_threads() > 1):
+        return apply_packed(features, weight, kmap, grad_weight_from)
     c_in, c_out = weight.shape[1], weight.shape[2]
     n_dst = kmap.n_in if transposed else kmap.n_out
     grad_w = None
