@@ -49,6 +49,10 @@ BUFFER_ELEMENTS = 1 << 24
 TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
+#: Run maps with ``packed_slots`` (k2 s2) forwards as one GEMM (:func:`apply_packed`) on CUDA or more
+#: than one CPU thread; ``False`` runs them through their pairs (``benchmark.py sparse_levers``).
+PACK_STRIDED = True
+
 _workspace = {}
 
 
@@ -104,7 +108,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     input as ``grad_weight_from`` to also get the layer's weight gradient ``[K, C_in, C_out]`` from
     the same gathered rows; the result is then ``(grad_input, grad_weight)``.
     """
-    if kmap.packed_slots is not None and not transposed and (
+    if PACK_STRIDED and kmap.packed_slots is not None and not transposed and (
             features.device.type != "cpu" or torch.get_num_threads() > 1):
         return apply_packed(features, weight, kmap, grad_weight_from)
     c_in, c_out = weight.shape[1], weight.shape[2]
