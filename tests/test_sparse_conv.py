@@ -94,19 +94,16 @@ def test_sparse_conv_matches_dense_conv3d(ks, st, pad, dil):
     torch.testing.assert_close(w_grad, conv.weight.grad, rtol=1e-4, atol=1e-4)
 
 
-# (kernel, padding) of a stride-2 conv: k2 p0 maps are packed (every input in one cell, one GEMM)
-DOWN_GEOMETRY = pytest.mark.parametrize("ks,pad,packed", [(3, 1, False), (2, 0, True)])
+# (kernel, padding) of a stride-2 conv: overlapping cells, and the U-Net's k2 s2 (one cell per input)
+DOWN_GEOMETRY = pytest.mark.parametrize("ks,pad", [(3, 1), (2, 0)])
 
 
 @DOWN_GEOMETRY
-def test_gradcheck_float64(ks, pad, packed, monkeypatch):
-    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)   # one CPU thread runs packed maps by pairs
+def test_gradcheck_float64(ks, pad):
     x = _sparse_input(batch=2, c_in=2, density=0.4, seed=2, dtype=torch.float64, shape=(4, 3, 3))
     subm = SubMConv3d(2, 3, 3, bias=True).double()
     down = SparseConv3d(2, 3, ks, stride=2, padding=pad, indice_key="d").double()
     up = SparseInverseConv3d(3, 2, ks, indice_key="d").double()
-    down(x)
-    assert (x.cache.shared.indice_keys["d"][1].packed_slots is not None) == packed
     call = torch.func.functional_call
 
     def run(feats, w1, w2, w3):
@@ -120,8 +117,7 @@ def test_gradcheck_float64(ks, pad, packed, monkeypatch):
 
 
 @DOWN_GEOMETRY
-def test_inverse_conv_restores_sites_and_is_adjoint(ks, pad, packed, monkeypatch):
-    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)   # one CPU thread runs packed maps by pairs
+def test_inverse_conv_restores_sites_and_is_adjoint(ks, pad):
     torch.manual_seed(3)
     x = _sparse_input(seed=3)
     down = SparseConv3d(3, 4, ks, stride=2, padding=pad, indice_key="down1")
@@ -246,37 +242,3 @@ def test_large_kernels_run_tiled_from_their_first_conv(monkeypatch):
     with torch.no_grad():
         untiled = conv5(x).features
     torch.testing.assert_close(tiled, untiled, rtol=1e-5, atol=1e-5)
-
-
-def test_packed_strided_and_inverse_convs_equal_the_pair_path(monkeypatch):
-    """A k2 s2 map's one-GEMM path (2 threads) against the per-offset path on the same map
-    (packed_slots removed): outputs, input gradients and weight gradients of the strided and the
-    inverse conv, with some inputs past the output extent (read by no output)."""
-    from lidar3d.sparse import conv_function
-
-    monkeypatch.setattr(torch, "get_num_threads", lambda: 2)
-    calls = []
-    monkeypatch.setattr(conv_function, "apply_packed",
-                        lambda *a, _f=conv_function.apply_packed, **k: calls.append(1) or _f(*a, **k))
-    torch.manual_seed(4)
-    x = _sparse_input(batch=2, c_in=5, density=0.6, seed=4, shape=(9, 8, 7))
-    down = SparseConv3d(5, 6, 2, stride=2, indice_key="p")
-    up = SparseInverseConv3d(6, 4, 2, indice_key="p")
-
-    def run():
-        feats = x.features.clone().requires_grad_()
-        y = down(x.replace_feature(feats))
-        z = up(y)
-        (z.features.square().sum() + y.features.sum()).backward()
-        grads = [feats.grad, down.weight.grad.clone(), up.weight.grad.clone()]
-        down.zero_grad(), up.zero_grad()
-        return [z.features.detach()] + grads
-
-    packed = run()
-    assert len(calls) == 2                    # the strided forward and the inverse conv's backward
-    kmap = x.cache.shared.indice_keys["p"][1]
-    assert kmap.packed_slots is not None and kmap.packed_slots.shape == (len(x.coords),)
-    assert kmap.ptr[-1] < len(x.coords)       # inputs at x = 8 have no cell in the 4-wide output
-    kmap.packed_slots = None
-    for a, b in zip(run(), packed):
-        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-5)

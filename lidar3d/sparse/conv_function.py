@@ -49,10 +49,6 @@ BUFFER_ELEMENTS = 1 << 24
 TILE_ROWS = 256
 TILE_MAX_CHANNELS = 64
 
-#: Run maps with ``packed_slots`` (k2 s2) forwards as one GEMM (:func:`apply_packed`) on CUDA or more
-#: than one CPU thread; ``False`` runs them through their pairs (``benchmark.py sparse_levers``).
-PACK_STRIDED = True
-
 _workspace = {}
 
 
@@ -74,30 +70,6 @@ def _buffer(like: torch.Tensor, role: str, rows: int, cols: int) -> torch.Tensor
     return buf[:need].view(rows, cols)
 
 
-def apply_packed(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, grad_weight_from: torch.Tensor = None):
-    """:func:`apply_kernel_map` forward through a map with ``packed_slots`` (each input feeds at
-    most one output), as one GEMM: the inputs are copied into a zeroed ``[n_out, K * C_in]`` grid at
-    their slots and the grid is multiplied by the weight as ``[K * C_in, C_out]``. In a backward pass
-    (the input gradient of an inverse conv) the weight gradient is one more GEMM on the same grid.
-
-    With about 3 of 8 children per cell the GEMM does ~2.7x the pair flops, in one call instead of a
-    gather, a GEMM and a sum per offset. Only this direction gains: the transposed one (inverse
-    conv forward, strided conv input gradient) would write all ``K`` candidate rows of every output
-    before reading a third of them, which measured 3-5x slower than the pair path at 96
-    channels, so it runs through the pairs. On one CPU thread the extra flops cost as much as they
-    save, so there the pair path runs too.
-    """
-    K, c_in, c_out = weight.shape
-    n_out = kmap.n_out
-    grid = features.new_zeros((n_out * K + 1, c_in)).index_copy_(0, kmap.packed_slots, features)
-    grid = grid[:n_out * K].view(n_out, K * c_in)         # row n_out * K: inputs that feed no output
-    out = grid @ weight.reshape(K * c_in, c_out)
-    if grad_weight_from is None:
-        return out
-    # grad_weight_from [n_out, c_out]; weight [K, c_in, c_out] is the layer weight transposed
-    return out, (grad_weight_from.t() @ grid).view(c_out, K, c_in).transpose(0, 1).contiguous()
-
-
 def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelMap, transposed: bool = False,
                      grad_weight_from: torch.Tensor = None):
     """``[n_out, C_out]`` = the sparse conv of ``features [n_in, C_in]`` with ``weight [K, C_in, C_out]``.
@@ -108,9 +80,6 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
     input as ``grad_weight_from`` to also get the layer's weight gradient ``[K, C_in, C_out]`` from
     the same gathered rows; the result is then ``(grad_input, grad_weight)``.
     """
-    if PACK_STRIDED and kmap.packed_slots is not None and not transposed and (
-            features.device.type != "cpu" or torch.get_num_threads() > 1):
-        return apply_packed(features, weight, kmap, grad_weight_from)
     c_in, c_out = weight.shape[1], weight.shape[2]
     n_dst = kmap.n_in if transposed else kmap.n_out
     grad_w = None

@@ -37,14 +37,9 @@ class KernelMap:
         n_in, n_out: number of input and output sites.
         identity_offset: offset whose pairs are ``(i, i)`` for every site (submanifold centre);
             those pairs are not stored and the conv applies that weight as a dense matmul per chunk.
-        packed_slots: ``None``, or (maps where every input feeds at most one output: kernel =
-            stride, no padding) int64 ``[n_in]``: ``out_row * K + offset`` of each input row, the
-            input's place in a dense ``[n_out, K]`` grid (``n_out * K`` for an input that feeds
-            none), so the conv is one GEMM (see ``conv_function.apply_packed``).
     """
 
     identity_offset = None
-    packed_slots = None
 
     def __init__(self, in_idx, out_idx, ptr, n_in, n_out, kernel_volume, sorted_by: str = "out"):
         self.in_idx = in_idx
@@ -678,9 +673,4 @@ def build_strided_map(coords: torch.Tensor, kernel_size: IntOr3, stride: IntOr3,
     counts = vt.sum(1)
     ptr = [0] + torch.cumsum(counts, 0).tolist()
     kmap = KernelMap(in_idx, out_idx, ptr, n, out_keys.numel(), K, sorted_by="in")
-    if ks == st and pd == (0, 0, 0) and dl == (1, 1, 1):
-        # every input sits in at most one output cell (none past the output extent): its slot in
-        # the [n_out, K] grid, and slot n_out * K for an input no output reads
-        slots = torch.full((n,), out_keys.numel() * K, dtype=torch.long, device=device)
-        kmap.packed_slots = slots.scatter_(0, in_idx, out_idx * K + torch.div(flat, n, rounding_mode="floor"))
     return keys_to_coords(out_keys), kmap

@@ -10,7 +10,9 @@ Cases (real scans where ../shared/data has them, otherwise a same-sized syntheti
 """
 from __future__ import annotations
 
+import copy
 import os
+import statistics
 from typing import Dict, List
 
 import numpy as np
@@ -155,20 +157,26 @@ def run(args) -> Dict[str, object]:
             batch = collate([dict(points=p)])
             batch["points"] = batch["points"].to(device)
 
-            def step():
-                with torch.no_grad():
-                    return model.predict(batch)
-            variants = [name]
+            models = {name: model}
             if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: also with its dense conv + BN folded
-                variants.append(f"{name}, conv+BN folded")
-            for variant in variants:
-                if variant != name:
-                    fuse_conv_bn(model)
-                t = median_time(step, repeat=args.repeat, warmup=1, device=device)
+                folded = copy.deepcopy(model)
+                fuse_conv_bn(folded)
+                models[f"{name}, conv+BN folded"] = folded
+            frame = {}
+            for variant, m in models.items():             # warm-up
+                frame[variant] = []
+                with torch.no_grad():
+                    m.predict(batch)
+            for r in range(args.repeat):                  # the variants alternate, round by round
+                for variant, m in models.items():
+                    with torch.no_grad():
+                        frame[variant].append(median_time(lambda: m.predict(batch), repeat=1, warmup=0,
+                                                          device=device))
+            for variant, m in models.items():
                 rows.append(dict(model=variant, config=os.path.basename(cfg_path), input=source,
-                                 points=int(p.shape[0]), ms_per_frame=1000 * t))
-                if hasattr(model.backbone, "middle_encoder"):   # CenterPoint: where the time goes
-                    st = centerpoint_stages(model, batch, args.repeat, device)
+                                 points=int(p.shape[0]), ms_per_frame=1000 * statistics.median(frame[variant])))
+                if hasattr(m.backbone, "middle_encoder"):   # CenterPoint: where the time goes
+                    st = centerpoint_stages(m, batch, args.repeat, device)
                     stage_rows.append(dict(model=variant, input=source.split(",")[0],
                                            **{f"{k} ms": 1000 * st[k] for k in STAGES},
                                            **{"sum ms": 1000 * sum(st[k] for k in STAGES),
@@ -178,8 +186,9 @@ def run(args) -> Dict[str, object]:
                 print(rows[-1], flush=True)
     body = ("End-to-end `model.predict` on one frame (batch 1), untrained weights (timing does not depend on "
             "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up. "
-            "`conv+BN folded`: the same model, timed right after, with `lidar3d.models.fuse_conv_bn` applied "
-            "(each eval BatchNorm folded into the dense conv before it; the outputs are the same).\n\n"
+            "`conv+BN folded`: a copy of the same model with `lidar3d.models.fuse_conv_bn` applied (each eval "
+            "BatchNorm folded into the dense conv before it; the outputs are the same), its frames timed in "
+            "rounds alternating with the unfolded model's.\n\n"
             + markdown_table(rows, ["model", "config", "input", "points", "ms_per_frame"]))
     if stage_rows and device.type == "cpu":
         gemm = sgemm_gflops()

@@ -7,9 +7,7 @@ Levers (``lidar3d/sparse``):
   the cache-sized budget of ``2**21 / max(C_in, C_out)`` pairs, which gives every width its own
   chunk layout and wide convs short per-offset GEMMs;
 * ``eager tiling``: kernels of more than ``EAGER_TILE_MIN_OFFSETS`` offsets (the k5 stem) run tiled
-  from their first conv; off = untiled until a map's second conv;
-* ``packed k2 s2``: strided k2 s2 convs (and the inverse convs' input gradient) as one GEMM over a
-  dense grid (``PACK_STRIDED``); off = through their pairs.
+  from their first conv; off = untiled until a map's second conv.
 
 ``eval`` is a no-grad forward and ``train`` a forward + backward, each building every kernel map in
 the call; ``ratio`` = on / off (< 1: the lever helps). Medians of ``--repeat`` rounds x ``--block``
@@ -29,7 +27,7 @@ from benchmarks.common import markdown_table, write_section
 def add_arguments(parser):
     parser.add_argument("--depth", type=int, default=18, help="MinkUNet depth")
     parser.add_argument("--inputs", default="5:40000,2:150000", help="comma-separated VOXEL_CM:POINTS")
-    parser.add_argument("--levers", default="chunk budget,eager tiling,packed k2 s2",
+    parser.add_argument("--levers", default="chunk budget,eager tiling",
                         help="comma-separated subset of the levers")
     parser.add_argument("--repeat", type=int, default=3, help="rounds; each times --block calls per setting")
     parser.add_argument("--block", type=int, default=2)
@@ -43,8 +41,7 @@ def lever_off(name):
 
     settings = {"chunk budget": (conv_function, "chunk_pairs",
                                  lambda c_in, c_out: max(256, (1 << 21) // max(1, c_in, c_out))),
-                "eager tiling": (kernel_map, "EAGER_TILE_MIN_OFFSETS", 1 << 30),
-                "packed k2 s2": (conv_function, "PACK_STRIDED", False)}
+                "eager tiling": (kernel_map, "EAGER_TILE_MIN_OFFSETS", 1 << 30)}
     if name not in settings:
         raise KeyError(f"sparse_levers: unknown lever {name!r}; known: {sorted(settings)}")
     module, attr, value = settings[name]
