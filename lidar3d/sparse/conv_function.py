@@ -6,14 +6,14 @@ For every kernel offset ``k`` with pairs ``(in_rows, out_rows)``::
 
 Destination rows are processed in chunks of at most ~``CHUNK_PAIRS`` pairs: for
 every offset, the pairs whose destination falls in the chunk (a contiguous range, since pairs are
-kept sorted by destination within each offset) are gathered and multiplied into one small
-cache-resident buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
+kept sorted by destination within each offset) are gathered and multiplied into one reused
+buffer, and one ``F.embedding_bag(mode='sum')`` over a precomputed destination-
 sorted order adds the buffer rows into the chunk's output rows. No scatter (``index_add_`` was
 about 4x slower on CPU for the reduction) and no full-size partial outputs; it runs unchanged on CUDA.
 The submanifold centre offset (identity pairs) is one dense matmul. After a map's first conv
 (from its first, for kernels of more than ``EAGER_TILE_MIN_OFFSETS`` offsets), convs of at most
-``TILE_MAX_CHANNELS`` channels (on CUDA, or on more than one CPU thread) run its tiled layout, where a chunk's per-offset GEMMs are one ``bmm`` over equal row tiles (see
-``ChunkLayout.tiled``).
+``TILE_MAX_CHANNELS`` channels (on CUDA, or on more than one CPU thread) run its tiled layout,
+where a chunk's per-offset GEMMs are one ``bmm`` over equal row tiles (see ``ChunkLayout.tiled``).
 
 Backward reuses the same map: the input gradient is the same computation with ``weight[k].T``
 and in/out swapped; the weight gradient is ``features[in_rows].T @ grad[out_rows]`` per offset.
