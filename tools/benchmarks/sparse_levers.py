@@ -21,7 +21,7 @@ import time
 
 import torch
 
-from benchmarks.common import markdown_table, write_section
+from benchmarks.common import markdown_table, median_time, write_section
 
 
 def add_arguments(parser):
@@ -51,16 +51,6 @@ def lever_off(name):
         yield
     finally:
         setattr(module, attr, saved)
-
-
-def _timed(fn, device):
-    from benchmarks.common import sync
-
-    sync(device)
-    t = time.perf_counter()
-    fn()
-    sync(device)
-    return time.perf_counter() - t
 
 
 def run(args):
@@ -93,7 +83,8 @@ def run(args):
                     for setting in (("on", "off") if r % 2 == 0 else ("off", "on")):
                         with lever_off(lever) if setting == "off" else contextlib.nullcontext():
                             call()                                   # untimed first call of the block
-                            times[setting] += [_timed(call, device) for _ in range(args.block)]
+                            times[setting] += [median_time(call, repeat=1, warmup=0, device=device)
+                                               for _ in range(args.block)]
                 on, off = (sorted(times[k])[len(times[k]) // 2] for k in ("on", "off"))
                 rows.append(dict(lever=lever, input=f"{float(cm):g} cm, {int(points) // 1000}k", voxels=len(coords),
                                  case=case, on_ms=1e3 * on, off_ms=1e3 * off, ratio=on / off))
