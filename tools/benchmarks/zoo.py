@@ -114,6 +114,18 @@ FAMILIES: Dict[str, Family] = {
               "stride 4), sparse encoder 16-32-64, SECOND 64 / 128 with one block per stage, FPN 64 + 64, "
               "32-channel head convs, 300 cached training frames, batch 4, 1200 iterations of OneCycle AdamW; "
               "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2)."),
+    "3detr": Family(
+        title="3DETR on SimRooms (detection)",
+        rows=[Row("full", "configs/3detr/3detr_simrooms_cpu.py", label="3DETR, Full attention"),
+              Row("gha", "configs/3detr/3detr_simrooms_cpu_gha.py", label="3DETR + point GHA"),
+              Row("m", "configs/3detr/3detr_m_simrooms_cpu.py", label="3DETR-m")],
+        metrics=("mAP_axis_aligned@0.25", "mAP_axis_aligned@0.5"), scale=100.0,
+        notes="ScanNetDetMetric (VoteNet / 3DETR eval_det: per-class VOC AP of axis-aligned boxes, 18 classes) "
+              "on SimRooms val (50 rooms) / test (100 rooms) of 10k points. Against 3detr_simrooms.py: 10k "
+              "instead of 40k points per room, set abstraction to 512 points (64-128-128 channels), a 3-layer "
+              "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
+              "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
+              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer."),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
