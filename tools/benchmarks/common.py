@@ -1,13 +1,14 @@
 """Shared benchmark helpers: timing medians, memory of saved tensors, machine info, docs writer."""
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import re
 import statistics
 import subprocess
 import time
-from typing import Callable, Dict, List
+from typing import Callable, ContextManager, Dict, List
 
 import torch
 
@@ -34,6 +35,24 @@ def median_time(fn: Callable[[], object], repeat: int = 5, warmup: int = 1, devi
         sync(device)
         times.append(time.perf_counter() - t0)
     return statistics.median(times)
+
+
+def side_by_side(fns: Dict[str, Callable[[], object]], repeat: int, block: int, device=None,
+                 contexts: Dict[str, Callable[[], ContextManager]] = None) -> Dict[str, float]:
+    """Median seconds of each ``fns[name]()`` over ``repeat`` rounds of alternating blocks.
+
+    Every round runs each setting once as a block (the order reversed on odd rounds): one untimed
+    call, then ``block`` timed calls, inside ``contexts[name]()`` where given (a setting that
+    switches module state on for its block and off after).
+    """
+    contexts = contexts or {}
+    times = {name: [] for name in fns}
+    for r in range(repeat):
+        for name in (list(fns) if r % 2 == 0 else list(fns)[::-1]):
+            with contexts.get(name, contextlib.nullcontext)():
+                fns[name]()
+                times[name] += [median_time(fns[name], repeat=1, warmup=0, device=device) for _ in range(block)]
+    return {name: sorted(v)[len(v) // 2] for name, v in times.items()}
 
 
 def sgemm_gflops(repeat: int = 7) -> float:

@@ -21,7 +21,7 @@ import time
 
 import torch
 
-from benchmarks.common import markdown_table, median_time, write_section
+from benchmarks.common import markdown_table, side_by_side, write_section
 
 
 def add_arguments(parser):
@@ -78,14 +78,9 @@ def run(args):
                 with torch.no_grad():
                     net(x)
             for lever in levers:
-                times = {"on": [], "off": []}
-                for r in range(args.repeat):
-                    for setting in (("on", "off") if r % 2 == 0 else ("off", "on")):
-                        with lever_off(lever) if setting == "off" else contextlib.nullcontext():
-                            call()                                   # untimed first call of the block
-                            times[setting] += [median_time(call, repeat=1, warmup=0, device=device)
-                                               for _ in range(args.block)]
-                on, off = (sorted(times[k])[len(times[k]) // 2] for k in ("on", "off"))
+                seconds = side_by_side({"on": call, "off": call}, args.repeat, args.block, device,
+                                       contexts={"off": lambda: lever_off(lever)})
+                on, off = seconds["on"], seconds["off"]
                 rows.append(dict(lever=lever, input=f"{float(cm):g} cm, {int(points) // 1000}k", voxels=len(coords),
                                  case=case, on_ms=1e3 * on, off_ms=1e3 * off, ratio=on / off))
                 print(rows[-1], flush=True)

@@ -16,7 +16,7 @@ import time
 
 import torch
 
-from benchmarks.common import markdown_table, median_time, write_section
+from benchmarks.common import markdown_table, side_by_side, write_section
 
 
 def add_arguments(parser):
@@ -27,16 +27,6 @@ def add_arguments(parser):
     parser.add_argument("--repeat", type=int, default=5, help="rounds; each times --block calls per order")
     parser.add_argument("--block", type=int, default=2)
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-
-
-def _side_by_side(fns, args, device):
-    """Median seconds of each ``fns[order]`` over alternating blocks (one untimed call per block)."""
-    times = {k: [] for k in fns}
-    for r in range(args.repeat):
-        for name in (list(fns) if r % 2 == 0 else list(fns)[::-1]):
-            fns[name]()
-            times[name] += [median_time(fns[name], repeat=1, warmup=0, device=device) for _ in range(args.block)]
-    return {k: sorted(v)[len(v) // 2] for k, v in times.items()}
 
 
 def _row(what, voxels, case, seconds):
@@ -74,7 +64,7 @@ def _conv_rows(n, args, device):
                 with torch.no_grad():
                     conv(SparseTensor(f, co) if case == "fresh" else base)
             fns[order] = call
-        rows.append(_row(f"SubMConv3d {c}->{c}", len(coords), case, _side_by_side(fns, args, device)))
+        rows.append(_row(f"SubMConv3d {c}->{c}", len(coords), case, side_by_side(fns, args.repeat, args.block, device)))
     return rows
 
 
@@ -100,7 +90,7 @@ def _network_rows(args, device):
                 with torch.no_grad():
                     net(SparseTensor(f, co))
             fns[order] = call
-        rows.append(_row(f"MinkUNet{args.depth}", len(coords), case, _side_by_side(fns, args, device)))
+        rows.append(_row(f"MinkUNet{args.depth}", len(coords), case, side_by_side(fns, args.repeat, args.block, device)))
     return rows
 
 
