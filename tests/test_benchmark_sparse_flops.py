@@ -19,3 +19,5 @@ def test_every_conv_is_counted_and_the_conv_function_restored():
     assert total["GFLOP"] > sum(r["GFLOP"] for r in rows[:-1]) > 0
     assert abs(total["of sgemm"] - total["GFLOP/s"] / out["sgemm_gflops"]) < 1e-9
     assert [r["ms"] for r in rows[:-1]] == sorted((r["ms"] for r in rows[:-1]), reverse=True)
+    assert all(0 < r["GEMM ms"] and 0 < r["GEMM share"] < 2 for r in rows)
+    assert abs(total["GEMM ms"] - total["GEMM share"] * total["ms"]) < 1e-6 * total["ms"]

@@ -57,6 +57,13 @@ def chunk_pairs(c_in: int, c_out: int) -> int:
     return max(256, min(CHUNK_PAIRS, BUFFER_ELEMENTS // max(1, c_in, c_out)))
 
 
+def tile_rows(c_in: int, c_out: int, device: torch.device):
+    """Rows per tile of a ``c_in -> c_out`` conv's chunk layout, or None for untiled (see ``TILE_ROWS``)."""
+    if max(c_in, c_out) <= TILE_MAX_CHANNELS and (device.type != "cpu" or torch.get_num_threads() > 1):
+        return TILE_ROWS
+    return None
+
+
 def _buffer(like: torch.Tensor, role: str, rows: int, cols: int) -> torch.Tensor:
     """A reused ``[rows, cols]`` scratch buffer. Fresh large CPU allocations are mmapped and
     page-faulted on every call (tens of ms per conv), so one buffer per (device, dtype, role) is
@@ -95,11 +102,7 @@ def apply_kernel_map(features: torch.Tensor, weight: torch.Tensor, kmap: KernelM
             torch.mm(grad_weight_from.t(), features, out=grad_w[kmap.identity_offset])
     else:
         out = features.new_zeros((n_dst, c_out))
-    budget = chunk_pairs(c_in, c_out)
-    tile = None
-    if max(c_in, c_out) <= TILE_MAX_CHANNELS and (features.device.type != "cpu" or torch.get_num_threads() > 1):
-        tile = TILE_ROWS
-    layout = kmap.conv_layout(transposed, budget, tile)
+    layout = kmap.conv_layout(transposed, chunk_pairs(c_in, c_out), tile_rows(c_in, c_out, features.device))
     src = layout.src
     dst = layout.dst if grad_w is not None else None
     weights = weight.unbind(0)

@@ -6,6 +6,12 @@ by (kernel volume, C_in -> C_out, sites); its flops are ``2 x pairs x C_in x C_o
 submanifold centre counted as N pairs. Per shape: the median over ``--repeat`` forwards of its summed
 time. ``of sgemm`` = GFLOP/s / sgemm GFLOP/s: a conv near 1.0 is at the floor of its flops, whatever
 its gathers and sums cost; the time of map builds and layouts is in the forward, not in these rows.
+
+``GEMM ms`` replays each call's GEMMs alone, right after it: the same chunk layout's per-offset
+products (or tiled ``bmm``, its per-tile weights gathered beforehand) and the centre-offset matmul
+on scratch rows allocated beforehand, with no gather and no sum.
+``GEMM share`` = GEMM ms / ms is the part of a conv's time that gather-GEMM-scatter cannot remove;
+the rest is the gathers, the per-chunk sums and the Python between them.
 """
 from __future__ import annotations
 
@@ -28,9 +34,38 @@ def add_arguments(parser):
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
 
 
+def gemms_alone(features, weight, kmap, transposed=False):
+    """A call that runs the GEMMs of one ``apply_kernel_map`` call through its (already built) chunk
+    layout on scratch rows; the scratch is allocated and touched here, so the call times GEMMs only."""
+    from lidar3d.sparse import conv_function
+
+    c_in, c_out = weight.shape[1], weight.shape[2]
+    layout = kmap.conv_layout(transposed, conv_function.chunk_pairs(c_in, c_out),
+                              conv_function.tile_rows(c_in, c_out, features.device))
+    most = max([rows for _, _, _, rows, *_ in layout.chunks] + [1])
+    rows_in, products = features.new_zeros((most, c_in)), features.new_zeros((most, c_out))
+    out = features.new_zeros((kmap.n_in if transposed else kmap.n_out, c_out))
+    weights = weight.unbind(0)
+    tiles = {c: weight.index_select(0, tile_k) for c, (*_, tile_k) in enumerate(layout.chunks) if tile_k is not None}
+
+    def call():
+        for c, (r0, r1, _, rows, segments, _, _, tile_k) in enumerate(layout.chunks):
+            if kmap.identity_offset is not None:
+                torch.mm(features[r0:r1], weights[kmap.identity_offset], out=out[r0:r1])
+            if rows == 0:
+                continue
+            if tile_k is not None:
+                torch.bmm(rows_in[:rows].view(-1, layout.tile, c_in), tiles[c],
+                          out=products[:rows].view(-1, layout.tile, c_out))
+            else:
+                for k, s, e in segments:
+                    torch.mm(rows_in[s:e], weights[k], out=products[s:e])
+    return call
+
+
 @contextlib.contextmanager
 def conv_timer(records, device):
-    """Append ``(K, C_in, C_out, sites, pairs, seconds)`` for every ``apply_kernel_map`` call."""
+    """Append ``(K, C_in, C_out, sites, pairs, seconds, GEMM seconds)`` for every ``apply_kernel_map`` call."""
     from lidar3d.sparse import conv_function
 
     inner = conv_function.apply_kernel_map
@@ -41,8 +76,16 @@ def conv_timer(records, device):
         out = inner(features, weight, kmap, transposed, grad_weight_from)
         sync(device)
         seconds = time.perf_counter() - t
+        gemm_seconds = None
+        if grad_weight_from is None:
+            gemms = gemms_alone(features, weight, kmap, transposed)
+            sync(device)
+            t = time.perf_counter()
+            gemms()
+            sync(device)
+            gemm_seconds = time.perf_counter() - t
         records.append((weight.shape[0], weight.shape[1], weight.shape[2], features.shape[0], kmap.num_pairs(),
-                        seconds))
+                        seconds, gemm_seconds))
         return out
     conv_function.apply_kernel_map = timed
     try:
@@ -66,6 +109,7 @@ def run(args):
         cm, points = spec.split(":")
         coords, feats = room_voxels(1, int(points), float(cm) / 100, device)
         per_shape = defaultdict(list)           # shape -> summed seconds of each forward
+        per_shape_gemm = defaultdict(list)      # shape -> summed seconds of its GEMMs alone
         flops, calls = {}, {}
         for r in range(args.repeat + 1):
             records = []
@@ -73,16 +117,19 @@ def run(args):
                 net(SparseTensor(feats, coords))
             if r == 0:
                 continue                        # warm-up
-            summed = defaultdict(float)
-            for K, c_in, c_out, sites, pairs, seconds in records:
+            summed, summed_gemm = defaultdict(float), defaultdict(float)
+            for K, c_in, c_out, sites, pairs, seconds, gemm_seconds in records:
                 key = (K, c_in, c_out, sites)
                 summed[key] += seconds
+                summed_gemm[key] += gemm_seconds
                 if r == 1:
                     flops[key] = flops.get(key, 0) + 2 * pairs * c_in * c_out
                     calls[key] = calls.get(key, 0) + 1
             for key, seconds in summed.items():
                 per_shape[key].append(seconds)
+                per_shape_gemm[key].append(summed_gemm[key])
         shapes = {key: statistics.median(v) for key, v in per_shape.items()}
+        gemms = {key: statistics.median(v) for key, v in per_shape_gemm.items()}
         label = f"{float(cm):g} cm, {int(points) // 1000}k"
         ranked = sorted(shapes, key=shapes.get, reverse=True)
         for key in ranked[:args.top]:
@@ -90,11 +137,13 @@ def run(args):
             rate = flops[key] / shapes[key] / 1e9
             rows.append({"input": label, "conv": f"K={K} {c_in}->{c_out}", "sites": sites, "calls": calls[key],
                          "GFLOP": flops[key] / 1e9, "ms": 1e3 * shapes[key], "GFLOP/s": rate,
-                         "of sgemm": rate / gemm if gemm else None})
-        total_s, total_f = sum(shapes.values()), sum(flops.values())
+                         "of sgemm": rate / gemm if gemm else None, "GEMM ms": 1e3 * gemms[key],
+                         "GEMM share": gemms[key] / shapes[key]})
+        total_s, total_f, total_g = sum(shapes.values()), sum(flops.values()), sum(gemms.values())
         rows.append({"input": label, "conv": "all convs", "sites": len(coords), "calls": sum(calls.values()),
                      "GFLOP": total_f / 1e9, "ms": 1e3 * total_s, "GFLOP/s": total_f / total_s / 1e9,
-                     "of sgemm": total_f / total_s / 1e9 / gemm if gemm else None})
+                     "of sgemm": total_f / total_s / 1e9 / gemm if gemm else None, "GEMM ms": 1e3 * total_g,
+                     "GEMM share": total_g / total_s})
         print(rows[-1], flush=True)
     if not args.no_write:
         body = (f"MinkUNet{args.depth} eval forward on one SimRooms val room at each input, device {device.type}, "
