@@ -37,3 +37,5 @@ def test_centerpoint_stages_time_every_stage_of_a_small_model():
     assert set(detection.STAGES) <= set(st)
     assert all(st[k] >= 0 for k in detection.STAGES) and st["sparse encoder"] > 0 and st["BEV backbone + FPN"] > 0
     assert st["dense GFLOP"] > 0 and st["dense s"] == st["BEV backbone + FPN"] + st["head"]
+    assert 0 < st["GEMMs alone"] < st["convs"] and st["kernel maps"] > 0
+    assert st["convs"] + st["kernel maps"] < 3 * st["sparse encoder"]

@@ -94,6 +94,26 @@ def dense_flops(modules, run) -> int:
     return total[0]
 
 
+SPARSE_PARTS = ["kernel maps", "convs", "GEMMs alone"]
+
+
+def sparse_encoder_parts(encoder, fresh, repeat: int, device) -> Dict[str, float]:
+    """Median seconds, over ``repeat`` instrumented forwards of ``encoder(fresh())``, of its kernel-map
+    builds, of its conv calls (``apply_kernel_map``) and of those convs' GEMMs replayed alone
+    (``sparse_flops.gemms_alone``): the part of the encoder's time that gather-GEMM-scatter cannot remove."""
+    from .sparse_flops import conv_timer, map_build_timer
+
+    parts = {k: [] for k in SPARSE_PARTS}
+    for _ in range(max(1, repeat)):
+        records, builds = [], []
+        with conv_timer(records, device), map_build_timer(builds, device):
+            encoder(fresh())
+        parts["kernel maps"].append(sum(builds))
+        parts["convs"].append(sum(r[5] for r in records))
+        parts["GEMMs alone"].append(sum(r[6] for r in records))
+    return {k: statistics.median(v) for k, v in parts.items()}
+
+
 def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
     """Median seconds of each stage of a CenterPoint ``predict`` (``STAGES``), each timed on the
     previous stage's output; VFE = the voxel encoder minus its voxelisation, decode + NMS = the head's
@@ -112,6 +132,7 @@ def centerpoint_stages(model, batch, repeat: int, device) -> Dict[str, float]:
         fresh = lambda: SparseTensor(voxels.features, voxels.coords, voxels.stride, batch_size=voxels.batch_size,  # noqa: E731
                                      spatial_shape=voxels.spatial_shape)
         out["sparse encoder"] = median_time(lambda: vn.middle_encoder(fresh()), repeat, device=device)
+        out.update(sparse_encoder_parts(vn.middle_encoder, fresh, repeat, device))
         bev = vn.middle_encoder(voxels)
 
         def dense():
@@ -141,6 +162,7 @@ def run(args) -> Dict[str, object]:
     loaders = dict(kitti=kitti_points, jrdb=jrdb_points, scannet=room_points)
     rows: List[Dict[str, object]] = []
     stage_rows: List[Dict[str, object]] = []
+    sparse_rows: List[Dict[str, object]] = []
     for case in [c.strip() for c in args.cases.split(",") if c.strip()]:
         if case not in CASES:
             raise KeyError(f"unknown case {case!r}; known: {sorted(CASES)}")
@@ -182,7 +204,11 @@ def run(args) -> Dict[str, object]:
                                            **{"sum ms": 1000 * sum(st[k] for k in STAGES),
                                               "dense GFLOP": st["dense GFLOP"],
                                               "dense GFLOP/s": st["dense GFLOP"] / st["dense s"]}))
-                    print(stage_rows[-1], flush=True)
+                    sparse_rows.append(dict(model=variant, input=source.split(",")[0],
+                                            **{"sparse encoder ms": 1000 * st["sparse encoder"]},
+                                            **{f"{k} ms": 1000 * st[k] for k in SPARSE_PARTS},
+                                            **{"GEMM share of encoder": st["GEMMs alone"] / st["sparse encoder"]}))
+                    print(stage_rows[-1], sparse_rows[-1], flush=True)
                 print(rows[-1], flush=True)
     body = ("End-to-end `model.predict` on one frame (batch 1), untrained weights (timing does not depend on "
             "them except through the number of boxes reaching NMS), median of the timed runs after one warm-up. "
@@ -195,9 +221,15 @@ def run(args) -> Dict[str, object]:
         body += ("\nCenterPoint by stage (each stage timed alone on the previous one's output, medians; "
                  "`dense GFLOP`: the BEV backbone, FPN and head convolutions; `dense GFLOP/s` = dense GFLOP / "
                  f"(BEV backbone + FPN + head time); sgemm 1024^3 on this machine: {gemm:.0f} GFLOP/s):\n\n"
-                 + markdown_table(stage_rows))
+                 + markdown_table(stage_rows)
+                 + "\nCenterPoint's sparse encoder by part (medians of instrumented forwards, fresh kernel maps): "
+                 "`kernel maps`: the map builds; `convs`: the sparse conv calls; `GEMMs alone`: those convs' GEMMs "
+                 "replayed through the same chunk layouts with no gather and no sum (`tools/benchmarks/sparse_flops.py`), "
+                 "the part of the encoder's time that a gather-GEMM-scatter conv cannot remove; the rest of the "
+                 "encoder is its BatchNorms, ReLUs and the BEV scatter:\n\n"
+                 + markdown_table(sparse_rows))
     if not args.no_write:
         write_section("Detection latency (CenterPoint, 3DETR)", body,
                       f"python tools/benchmark.py detection --threads {args.threads} --repeat {args.repeat} --cases {args.cases} "
                       f"--device {args.device}")
-    return dict(rows=rows, stages=stage_rows)
+    return dict(rows=rows, stages=stage_rows, sparse_parts=sparse_rows)

@@ -94,6 +94,29 @@ def conv_timer(records, device):
         conv_function.apply_kernel_map = inner
 
 
+@contextlib.contextmanager
+def map_build_timer(seconds, device):
+    """Append the seconds of every kernel-map build (a ``KernelMapCache`` miss) to ``seconds``."""
+    from lidar3d.sparse.kernel_map_cache import KernelMapCache
+
+    inner = KernelMapCache.get
+
+    def get(self, key, builder):
+        def timed_builder():
+            sync(device)
+            t = time.perf_counter()
+            out = builder()
+            sync(device)
+            seconds.append(time.perf_counter() - t)
+            return out
+        return inner(self, key, timed_builder)
+    KernelMapCache.get = get
+    try:
+        yield
+    finally:
+        KernelMapCache.get = inner
+
+
 def run(args):
     from benchmarks.models import room_voxels
     from lidar3d.models.backbones.minkunet import MinkUNet
