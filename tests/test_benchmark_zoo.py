@@ -1,4 +1,5 @@
 """The zoo benchmark's bookkeeping: every row's config builds, records and tables say what the runs gave."""
+import json
 import os
 import sys
 
@@ -86,3 +87,20 @@ def test_records_carry_the_commit_the_run_started_at(tmp_path):
     recs = zoo.records_for("minkunet", fam, fam.rows[0], 0, _ev({"mIoU": 0.8}, {"mIoU": 0.7}), zoo.train_commit(str(work)))
     assert {r["commit"] for r in recs} == {"abc1234"}
     assert zoo.train_commit(str(tmp_path / "no_record")) == zoo._commit()
+    assert zoo.train_commit(str(tmp_path / "no_record"), known="old5678") == "old5678", \
+        "a run without the file keeps the commit of its earlier records when collected again"
+
+
+def test_val_gain_over_the_last_fifth_reads_the_log(tmp_path):
+    log = [dict(mode="train", iter=100, loss=1.0)] + [dict(mode="val", iter=i, mIoU=v) for i, v in
+                                                       ((300, 0.5), (600, 0.70), (720, 0.74), (800, 0.75), (900, 0.76))]
+    (tmp_path / "log.jsonl").write_text("\n".join(json.dumps(r) for r in log) + "\n")
+    assert abs(zoo.val_gain_last_fifth(str(tmp_path), "mIoU") - (0.76 - 0.74)) < 1e-12   # 720 <= 4/5 * 900
+    assert zoo.val_gain_last_fifth(str(tmp_path), "acc") is None
+    fam = zoo.FAMILIES["minkunet"]
+    ev = dict(val={"mIoU": 0.76, "acc": 0.9}, test={"mIoU": 0.75, "acc": 0.9}, iterations=900, wall_seconds=1.0,
+              params=10)
+    recs = zoo.records_for("minkunet", fam, fam.rows[0], 0, ev, "abc", gain=0.02)
+    carry = [r for r in recs if "val_gain_last_fifth" in r]
+    assert len(carry) == 1 and carry[0]["split"] == "val" and carry[0]["metric"] == "mIoU"
+    assert zoo.family_table("minkunet", fam, recs).splitlines()[2].rstrip(" |").endswith("2.0")

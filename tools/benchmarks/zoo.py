@@ -230,21 +230,39 @@ def _commit() -> str:
     return machine_info().get("commit", "")
 
 
-def train_commit(work: str) -> str:
-    """The commit a run was started at (recorded by ``train``); the current one for runs without the record."""
+def train_commit(work: str, known: str = "") -> str:
+    """The commit a run was started at (recorded by ``train``). For a run without that file: ``known``
+    (the commit its earlier records carry), else the current one."""
     path = os.path.join(work, "zoo_train_commit.txt")
     if os.path.exists(path):
         with open(path) as f:
             return f.read().strip()
-    return _commit()
+    return known or _commit()
 
 
-def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict, commit: str = "") -> List[dict]:
+def val_gain_last_fifth(work: str, metric: str) -> Optional[float]:
+    """How much the validation ``metric`` rose over a run's last fifth: its value at the final
+    validation minus its value at the last validation at or before 4/5 of the final iteration (None
+    without two such validations). Near zero on a run whose curve has flattened."""
+    val = [r for r in _read_log(work) if r.get("mode") == "val" and isinstance(r.get(metric), (int, float))]
+    if len(val) < 2:
+        return None
+    last = val[-1]
+    before = [r for r in val[:-1] if r["iter"] <= 4 * last["iter"] / 5]
+    return last[metric] - before[-1][metric] if before else None
+
+
+def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict, commit: str = "",
+                gain: Optional[float] = None) -> List[dict]:
+    """One record per split and metric; the headline val record also carries ``val_gain_last_fifth``."""
     base = dict(family=family_name, row=row.name, config=row.config, overrides=list(row.overrides), seed=seed,
                 iterations=ev["iterations"], wall_seconds=round(ev["wall_seconds"], 1), params=ev["params"],
                 commit=commit or _commit())
-    return [dict(base, split=split, metric=k, value=v) for split in ("val", "test")
-            for k, v in sorted(ev[split].items())]
+    out = [dict(base, split=split, metric=k, value=v) for split in ("val", "test") for k, v in sorted(ev[split].items())]
+    for r in out:
+        if gain is not None and r["split"] == "val" and r["metric"] == family.metrics[0]:
+            r["val_gain_last_fifth"] = gain
+    return out
 
 
 def _load_records() -> List[dict]:
@@ -276,7 +294,7 @@ def family_table(name: str, family: Family, records: List[dict]) -> str:
     """Markdown: one line per row with val and test mean ± sample std over seeds, and the seeds' values."""
     head = ["model", "config", "seeds", "params (M)", "iterations", "train min"]
     head += [f"val {m}" for m in family.metrics] + [f"test {m}" for m in family.metrics]
-    head += [f"test {family.metrics[0]} per seed"]
+    head += [f"test {family.metrics[0]} per seed", f"val {family.metrics[0]} gain, last fifth"]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for row in family.rows:
         recs = [r for r in records if r["family"] == name and r["row"] == row.name]
@@ -296,6 +314,8 @@ def family_table(name: str, family: Family, records: List[dict]) -> str:
                  f"{wall / 60:.0f}"]
         cells += [_mean_std(vals("val", m)) for m in family.metrics] + [_mean_std(vals("test", m)) for m in family.metrics]
         cells += [", ".join("" if v is None else f"{v:.1f}" for v in vals("test", family.metrics[0]))]
+        gains = [r["val_gain_last_fifth"] * family.scale for r in recs if r.get("val_gain_last_fifth") is not None]
+        cells += [_mean_std(gains)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -376,7 +396,10 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
                 f"iterations' own time per run (one torch thread, two runs at a time on the 2-core machine, " \
                 f"which trains 1.4-1.6x the iterations per second of one two-thread run: docs/benchmarks.md, " \
-                f"\"Two one-thread trainings against one two-thread training\").\n"
+                f"\"Two one-thread trainings against one two-thread training\"); `gain, last fifth`: the " \
+                f"validation metric at the end minus its value at the last validation at or before 4/5 of the " \
+                f"iterations (near 0 where the curve has flattened; with a decaying learning rate it does not " \
+                f"say whether a longer schedule would end higher).\n"
         if family.per_class_prefix:
             body += f"\nPer-class {family.per_class_prefix.rstrip('/')} on test (mean over seeds):\n\n" + \
                     per_class_table(name, family, records)
@@ -472,8 +495,12 @@ def run(args) -> dict:
     for (name, fam, row, seed), ev in done:
         if ev is None:
             continue
-        records = [r for r in records if not (r["family"] == name and r["row"] == row.name and r["seed"] == seed)]
-        records += records_for(name, fam, row, seed, ev, train_commit(run_dir(root, row, seed)))
+        mine = lambda r: r["family"] == name and r["row"] == row.name and r["seed"] == seed  # noqa: E731
+        known = next((r["commit"] for r in records if mine(r) and r.get("commit")), "")
+        records = [r for r in records if not mine(r)]
+        work = run_dir(root, row, seed)
+        records += records_for(name, fam, row, seed, ev, train_commit(work, known),
+                               val_gain_last_fifth(work, fam.metrics[0]))
     if not args.no_write:
         _save_records(records)
         write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, root)
