@@ -12,10 +12,10 @@ SMALL = ["train_dataloader.batch_size=2", "train_dataloader.dataset.num_samples=
 
 @pytest.mark.parametrize("amp", [False, True])
 def test_time_config_times_training_steps_and_reports_the_autocast_used(amp):
-    row = train_speed.time_config("configs/minkunet/minkunet14_simrooms_10cm_cpu.py", amp, iters=2, warmup=1,
+    row = train_speed.time_config("configs/minkunet/minkunet14_simrooms_10cm_cpu.py", amp, iters=1, warmup=1,
                                   device=torch.device("cpu"), overrides=SMALL)
     assert row["config"] == "minkunet14_simrooms_10cm_cpu.py" and row["amp"] == ("on" if amp else "off")
-    assert row["batch"] == 2 and row["s/iter"] > 0 and row["peak MB"] >= 0 and 2.5 < row["params_M"] < 3.5
+    assert row["batch"] == 2 and row["s/iter"] > 0 and row["saved MB"] > 1 and row["CUDA peak MB"] is None and 2.5 < row["params_M"] < 3.5
     assert row["autocast"] in (("bfloat16", "off") if amp else ("off",))
 
 

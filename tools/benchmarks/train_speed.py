@@ -6,9 +6,9 @@
 Each config is built as ``tools/train.py`` would build it (``Runner.from_cfg``, work dir in a
 temporary folder), then ``Runner.train_step`` runs ``--warmup`` untimed and ``--iters`` timed
 iterations on batches drawn beforehand from its training loader, so data loading is not in the
-time. ``s/iter``: median over the timed iterations (device synchronised). ``peak MB``: on CUDA
-``torch.cuda.max_memory_allocated`` over the timed iterations; on CPU the growth of the process's
-peak resident set, which only rises (a lower bound, and 0 once an earlier config reached it).
+time. ``s/iter``: median over the timed iterations (device synchronised). ``saved MB``: what
+autograd saves for backward in one more step (the activation memory, on any device);
+``CUDA peak MB``: ``torch.cuda.max_memory_allocated`` over the timed iterations.
 ``amp on`` is the config's ``amp=True``: float16 autocast with a GradScaler on CUDA, bfloat16
 autocast on a CPU where a bfloat16 matmul is faster than float32 (elsewhere the runner keeps float32
 and the row says so).
@@ -16,7 +16,6 @@ and the row says so).
 from __future__ import annotations
 
 import os
-import resource
 import statistics
 import sys
 import tempfile
@@ -24,7 +23,7 @@ import time
 
 import torch
 
-from .common import REPO, markdown_table, sync, write_section
+from .common import REPO, SavedTensorBytes, markdown_table, sync, write_section
 
 CONFIGS = ["configs/minkunet/minkunet34_simrooms_5cm.py",
            "configs/minkunet/minkunet34_simrooms_5cm_gha.py",
@@ -43,10 +42,6 @@ def add_arguments(parser):
     parser.add_argument("--warmup", type=int, default=3, help="untimed iterations first")
     parser.add_argument("--amp", default="off,on", help="comma-separated subset of off,on")
     parser.add_argument("--device", default="cuda" if torch.cuda.is_available() else "cpu")
-
-
-def _peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: KiB
 
 
 def time_config(path: str, amp: bool, iters: int, warmup: int, device: torch.device, overrides=()) -> dict:
@@ -74,20 +69,20 @@ def time_config(path: str, amp: bool, iters: int, warmup: int, device: torch.dev
         sync(device)
         if device.type == "cuda":
             torch.cuda.reset_peak_memory_stats(device)
-        rss0 = _peak_rss_mb()
         times = []
         for batch in batches[warmup:]:
             t = time.perf_counter()
             runner.train_step(batch)
             sync(device)
             times.append(time.perf_counter() - t)
-        peak = (torch.cuda.max_memory_allocated(device) / 2 ** 20 if device.type == "cuda"
-                else _peak_rss_mb() - rss0)
+        peak = torch.cuda.max_memory_allocated(device) / 2 ** 20 if device.type == "cuda" else None
+        with SavedTensorBytes() as saved:
+            runner.train_step(batches[-1])
         params = sum(p.numel() for p in runner.raw_model.parameters())
         amp_used = ("off" if not runner.amp else str(runner.amp_dtype).replace("torch.", ""))
     return {"config": os.path.basename(path), "amp": "on" if amp else "off", "autocast": amp_used,
             "params_M": params / 1e6, "batch": batch_size,
-            "s/iter": statistics.median(times), "peak MB": peak}
+            "s/iter": statistics.median(times), "saved MB": saved.bytes / 2 ** 20, "CUDA peak MB": peak}
 
 
 def run(args):
@@ -106,10 +101,9 @@ def run(args):
         card = torch.cuda.get_device_name(device) if device.type == "cuda" else f"{torch.get_num_threads()} CPU threads"
         body = (f"Full-size configs on {card}: `Runner.train_step` on batches drawn beforehand (data loading "
                 f"not timed), median of {args.iters} iterations after {args.warmup} untimed. `autocast`: the "
-                "dtype the runner actually used with `amp=True`. `peak MB`: "
-                + ("`torch.cuda.max_memory_allocated` over the timed iterations." if device.type == "cuda" else
-                   "growth of the process's peak resident set (a lower bound).")
-                + "\n\n" + markdown_table(rows) + f"\nRun time {time.perf_counter() - start:.0f} s.\n")
+                "dtype the runner actually used with `amp=True`. `saved MB`: what autograd saves for backward "
+                "in one step (the activations); `CUDA peak MB`: `torch.cuda.max_memory_allocated` over the timed "
+                "iterations.\n\n" + markdown_table(rows) + f"\nRun time {time.perf_counter() - start:.0f} s.\n")
         write_section(f"Full-size configs: training speed ({device.type})", body,
                       "python tools/benchmark.py train_speed " + " ".join(sys.argv[2:]))
     return dict(rows=rows)
