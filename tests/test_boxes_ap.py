@@ -56,3 +56,23 @@ def test_helpers_and_errors():
         BoxAP(["car"], iou_type="nope")
     with pytest.raises(KeyError, match="scores_3d"):
         run([dict(boxes_3d=GT, labels_3d=LAB)])
+
+
+def test_min_gt_points_ignores_sparse_boxes_like_voc_difficult():
+    # a false positive in empty space (score 0.95), a detection on car 0 (3 points: ignored at
+    # min_gt_points=5) and one on car 1 (40 points); the person (50 points) is missed.
+    boxes = torch.stack([torch.tensor([20.0, 20, 0, 2, 1, 1, 0]), GT[0], GT[1]])
+    pred = [dict(boxes_3d=boxes, scores_3d=torch.tensor([0.95, 0.9, 0.8]), labels_3d=torch.tensor([0, 0, 0]))]
+    meta = [dict(num_lidar_points=np.array([3, 40, 50]))]
+    plain = run(pred)                                   # FP, TP, TP over 2 GT: precision 2/3 at both recalls
+    assert plain["AP_car@0.5"] == pytest.approx(2 / 3)
+    m = BoxAP(class_names=["car", "person"], iou_thresholds=(0.5,), min_gt_points=5)
+    m.process(pred, dict(gt_boxes=[GT], gt_labels=[LAB], meta=meta))
+    out = m.evaluate()                                   # car 0's detection drops out: FP, TP over 1 GT
+    assert out["AP_car@0.5"] == pytest.approx(0.5) and out["AP_person@0.5"] == 0.0
+    m = BoxAP(class_names=["car", "person"], iou_thresholds=(0.5,), min_gt_points=50)
+    m.process(pred, dict(gt_boxes=[GT], gt_labels=[LAB], meta=meta))
+    out = m.evaluate()                                   # both cars ignored: no car GT left, class left out
+    assert "AP_car@0.5" not in out and out["AP_person@0.5"] == 0.0
+    with pytest.raises(KeyError, match="num_lidar_points"):
+        BoxAP(class_names=["car"], min_gt_points=5).process(pred, dict(gt_boxes=[GT], gt_labels=[LAB], meta=[{}]))

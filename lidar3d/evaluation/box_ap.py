@@ -69,10 +69,15 @@ class BoxAP(BaseMetric):
 
     Predictions per sample: ``boxes_3d [K, 7+]``, ``scores_3d [K]``, ``labels_3d [K]``; the batch gives
     ``gt_boxes`` and ``gt_labels`` lists. ``primary`` is the mAP at the first threshold.
+
+    ``min_gt_points > 0`` ignores ground truth with fewer LiDAR points (``meta['num_lidar_points']``
+    per box, as the synthetic worlds give it), as VOC ignores its "difficult" boxes: it does not count
+    towards recall, and a detection whose best match is an ignored box is neither a true nor a false
+    positive. It tells how much of a class's AP is lost on boxes a sensor barely sees.
     """
 
     def __init__(self, class_names: Sequence[str], iou_thresholds: Sequence[float] = (0.25, 0.5),
-                 iou_type: str = "bev", strict: bool = False):
+                 iou_type: str = "bev", strict: bool = False, min_gt_points: int = 0):
         super().__init__()
         if iou_type not in _IOU:
             raise KeyError(f"BoxAP: iou_type must be one of {sorted(_IOU)}, got {iou_type!r}")
@@ -82,16 +87,27 @@ class BoxAP(BaseMetric):
         self.iou_thresholds = [float(t) for t in iou_thresholds]
         self.iou_type = iou_type
         self.strict = bool(strict)
+        self.min_gt_points = int(min_gt_points)
         self.primary = f"mAP_{iou_type}@{self.iou_thresholds[0]:g}"
 
     def process(self, predictions: List[Dict[str, Any]], batch: Dict[str, Any]) -> None:
         if len(predictions) != len(batch["gt_boxes"]):
             raise ValueError(f"BoxAP: {len(predictions)} predictions for {len(batch['gt_boxes'])} samples")
-        for pred, gtb, gtl in zip(predictions, batch["gt_boxes"], batch["gt_labels"]):
+        metas = batch.get("meta") or [{}] * len(predictions)
+        for pred, gtb, gtl, meta in zip(predictions, batch["gt_boxes"], batch["gt_labels"], metas):
             for key in ("boxes_3d", "scores_3d", "labels_3d"):
                 if key not in pred:
                     raise KeyError(f"BoxAP: prediction has no '{key}' (keys: {sorted(pred)})")
-            self.results.append(dict(
+            n_gt = len(_np(gtl, np.int64).reshape(-1))
+            ignore = np.zeros(n_gt, dtype=bool)
+            if self.min_gt_points > 0:
+                if "num_lidar_points" not in meta:
+                    raise KeyError("BoxAP: min_gt_points needs meta['num_lidar_points'] (points per GT box); "
+                                   f"the sample's meta has {sorted(meta)}")
+                ignore = _np(meta["num_lidar_points"], np.int64).reshape(-1) < self.min_gt_points
+                if len(ignore) != n_gt:
+                    raise ValueError(f"BoxAP: meta['num_lidar_points'] has {len(ignore)} entries for {n_gt} GT boxes")
+            self.results.append(dict(gt_ignore=ignore,
                 boxes=_np(pred["boxes_3d"], np.float32).reshape(-1, max(7, np.shape(pred["boxes_3d"])[-1])),
                 scores=_np(pred["scores_3d"], np.float32).reshape(-1),
                 labels=_np(pred["labels_3d"], np.int64).reshape(-1),
@@ -101,25 +117,33 @@ class BoxAP(BaseMetric):
     def compute(self, results: List[Dict[str, np.ndarray]]) -> Dict[str, float]:
         iou_fn = _IOU[self.iou_type]
         tps = {(c, t): [] for c in range(len(self.class_names)) for t in self.iou_thresholds}
-        scores = {c: [] for c in range(len(self.class_names))}
+        scores = {(c, t): [] for c in range(len(self.class_names)) for t in self.iou_thresholds}
         num_gt = np.zeros(len(self.class_names), dtype=np.int64)
         for r in results:  # loop over samples; matching inside is vectorised
+            ignore_all = r.get("gt_ignore", np.zeros(len(r["gt_labels"]), dtype=bool))
             for c in range(len(self.class_names)):
                 dm, gm = r["labels"] == c, r["gt_labels"] == c
-                num_gt[c] += int(gm.sum())
+                ignored = ignore_all[gm]
+                num_gt[c] += int((~ignored).sum())
                 if not dm.any():
                     continue
                 det, gt = torch.from_numpy(r["boxes"][dm][:, :7]), torch.from_numpy(r["gt_boxes"][gm][:, :7])
                 iou = iou_fn(det.double(), gt.double()).numpy()
                 sc = r["scores"][dm]
-                scores[c].append(sc)
                 for t in self.iou_thresholds:
-                    tps[(c, t)].append(match_detections(iou, sc, t, self.strict))
+                    tp = match_detections(iou, sc, t, self.strict)
+                    keep = np.ones(len(sc), dtype=bool)
+                    if ignored.any():   # detections whose best match is an ignored box drop out
+                        best_iou = iou.max(1)
+                        hit = best_iou > t if self.strict else best_iou >= t
+                        keep = ~(hit & ignored[iou.argmax(1)])
+                    tps[(c, t)].append(tp[keep])
+                    scores[(c, t)].append(sc[keep])
         out: Dict[str, float] = {}
         for t in self.iou_thresholds:
             aps = []
             for c, name in enumerate(self.class_names):
-                sc = np.concatenate(scores[c]) if scores[c] else np.zeros(0)
+                sc = np.concatenate(scores[(c, t)]) if scores[(c, t)] else np.zeros(0)
                 tp = np.concatenate(tps[(c, t)]) if tps[(c, t)] else np.zeros(0, dtype=bool)
                 ap = average_precision(tp, sc, int(num_gt[c]))
                 if not np.isnan(ap):
