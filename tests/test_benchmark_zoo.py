@@ -104,3 +104,14 @@ def test_val_gain_over_the_last_fifth_reads_the_log(tmp_path):
     carry = [r for r in recs if "val_gain_last_fifth" in r]
     assert len(carry) == 1 and carry[0]["split"] == "val" and carry[0]["metric"] == "mIoU"
     assert zoo.family_table("minkunet", fam, recs).splitlines()[2].rstrip(" |").endswith("2.0")
+
+
+def test_train_seconds_is_robust_to_pauses_and_resumes(tmp_path):
+    times = {25: 1.0, 50: 1.1, 75: 30.0, 100: 0.9}            # one interval stood paused
+    log = [dict(mode="train", iter=i, time=t) for i, t in times.items()]
+    log += [dict(mode="val", iter=100, mIoU=0.5), dict(mode="train", iter=75, time=1.0),   # resumed at 50
+            dict(mode="train", iter=100, time=1.0)]
+    (tmp_path / "log.jsonl").write_text("\n".join(json.dumps(r) for r in log) + "\n")
+    # re-logged intervals win: times 1.0, 1.1, 1.0, 1.0 -> median 1.0 per iteration, 100 iterations
+    assert zoo.train_seconds(str(tmp_path)) == pytest.approx(100.0)
+    assert zoo.train_seconds(str(tmp_path / "none")) == 0.0

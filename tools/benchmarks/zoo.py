@@ -16,7 +16,8 @@ metric: config, overrides, seed, split, metric, value, iterations, wall seconds,
 then each family's table is written where it belongs (``docs/model_zoo.md`` "Results", or
 ``docs/benchmarks.md``) and its learning curves (training loss and validation metric against
 iteration) to ``docs/img/zoo_<family>.png``. Wall seconds are the training iterations' own time from
-``log.jsonl`` (validation excluded), so they do not depend on who launched the run.
+``log.jsonl`` (``train_seconds``: validation excluded, robust to pauses), so they do not depend on who
+launched the run.
 """
 from __future__ import annotations
 
@@ -176,6 +177,16 @@ def _max_iters(work: str, row: Row) -> Optional[int]:
     return int(tc["max_iters"]) if not tc.get("by_epoch", True) else None
 
 
+def train_seconds(work: str) -> float:
+    """Training time of a run: the median of its logged mean iteration times (one per LoggerHook
+    interval; after a resume the re-logged interval wins) times its last logged iteration. The median
+    keeps out the intervals in which the process stood paused or shared the machine, and validation
+    is not in the logged times."""
+    by_iter = {r["iter"]: r["time"] for r in _read_log(work)
+               if r.get("mode") == "train" and isinstance(r.get("time"), (int, float))}
+    return statistics.median(by_iter.values()) * max(by_iter) if by_iter else 0.0
+
+
 def finished(work: str, row: Row) -> bool:
     n = _max_iters(work, row)
     return n is not None and os.path.exists(os.path.join(work, f"iter_{n}.pth"))
@@ -213,14 +224,8 @@ def evaluate(family: Family, row: Row, seed: int, work: str) -> dict:
     out = dict(val=runner._evaluate(runner.build_eval_dataloader(runner._val_loader_cfg, "val_dataloader"),
                                     runner.build_evaluator(runner._val_evaluator_cfg, "val_evaluator")),
                test=runner.test())
-    log = _read_log(work)
-    train_log = [r for r in log if r.get("mode") == "train"]
-    seconds, prev = 0.0, 0
-    for r in train_log:
-        seconds += r.get("time", 0.0) * (r["iter"] - prev)
-        prev = r["iter"]
     out.update(params=sum(p.numel() for p in runner.raw_model.parameters()), iterations=n,
-               wall_seconds=seconds, checkpoint=os.path.relpath(ckpt, REPO))
+               wall_seconds=train_seconds(work), checkpoint=os.path.relpath(ckpt, REPO))
     with open(os.path.join(work, "zoo_eval.json"), "w") as f:
         strict_json.dump(out, f, indent=1)
     return out
@@ -394,7 +399,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         body = family.notes + "\n\n" + family_table(name, family, records)
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
-                f"iterations' own time per run (one torch thread, two runs at a time on the 2-core machine, " \
+                f"iterations' own time per run, the median logged time per iteration times the iterations, so " \
+                f"neither validation nor the time a run stood paused counts (one torch thread, two runs at a " \
+                f"time on the 2-core machine, " \
                 f"which trains 1.4-1.6x the iterations per second of one two-thread run: docs/benchmarks.md, " \
                 f"\"Two one-thread trainings against one two-thread training\"); `gain, last fifth`: the " \
                 f"validation metric at the end minus its value at the last validation at or before 4/5 of the " \
@@ -499,6 +506,8 @@ def run(args) -> dict:
         known = next((r["commit"] for r in records if mine(r) and r.get("commit")), "")
         records = [r for r in records if not mine(r)]
         work = run_dir(root, row, seed)
+        if _read_log(work):                      # evaluations cached before train_seconds kept another sum
+            ev = dict(ev, wall_seconds=train_seconds(work))
         records += records_for(name, fam, row, seed, ev, train_commit(work, known),
                                val_gain_last_fifth(work, fam.metrics[0]))
     if not args.no_write:
