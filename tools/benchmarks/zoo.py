@@ -76,11 +76,15 @@ FAMILIES: Dict[str, Family] = {
               Row("local", f"{_MK}_local.py", label="+ Local"),
               Row("gha", f"{_MK}_gha.py", label="+ GHA"),
               Row("bigbird", f"{_MK}_bigbird.py", label="+ BigBird"),
-              Row("5cm", "configs/minkunet/minkunet14_simrooms_5cm_cpu.py", label="MinkUNet14 at 5 cm, no attention")],
+              Row("5cm", "configs/minkunet/minkunet14_simrooms_5cm_cpu.py", label="MinkUNet14 at 5 cm, no attention"),
+              Row("none_2x", f"{_MK}.py", ("train_cfg.max_iters=3000",), "MinkUNet14, no attention, 3000 iterations"),
+              Row("gha_2x", f"{_MK}_gha.py", ("train_cfg.max_iters=3000",), "+ GHA, 3000 iterations")],
         metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
         notes="MinkUNet14 with about a quarter of the default widths (planes 16-32-64-128 | 128-64-48-48, "
               "16-channel stem), 10 cm voxels (the 5 cm row: the thesis resolution), batch 4, 1500 "
-              "iterations of OneCycle (lr 1e-2) instead of 600 epochs; the attention block (L = 2, c = 64, "
+              "iterations of OneCycle (lr 1e-2) instead of 600 epochs (the `3000 iterations` rows: the same "
+              "schedule stretched to twice the iterations, to tell whether the comparison is schedule-bound); "
+              "the attention block (L = 2, c = 64, "
               "c_f = 128, 4 heads instead of L = 6, c = 256) sits after the decoder's 2x-stride stage as in "
               "thesis 7.4.1. SimRooms val: 50 rooms, test: 100 rooms, 40k points each."),
     "pointnet2": Family(
