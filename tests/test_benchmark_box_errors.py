@@ -18,13 +18,14 @@ def test_match_errors_take_the_best_same_class_prediction_above_the_score():
     labels = torch.tensor([0, 0, 1, 0])
     scores = torch.tensor([0.9, 0.1, 0.8, 0.7])
     out = box_errors.match_errors(gt, gl, boxes, labels, scores, num_classes=2, score=0.2)
-    (iou, centre, dl, dw, dh, yaw), = out[0]
+    (iou, centre, dl, dw, dh, yaw, iou_gt_yaw), = out[0]
     assert abs(centre - 0.5) < 1e-6 and abs(dl - 0.2) < 1e-6 and dw == 0 and dh == 0 and abs(yaw - 0.1) < 1e-6
-    assert 0.1 < iou < 1
-    (iou, centre, *_, yaw), = out[1]
-    assert abs(iou - 1) < 1e-6 and centre == 0 and abs(yaw - math.pi / 2) < 1e-6
+    assert 0.1 < iou < 1 and 0.1 < iou_gt_yaw < 1 and iou_gt_yaw != iou
+    (iou, centre, *_, yaw, iou_gt_yaw), = out[1]
+    assert abs(iou - 1) < 1e-6 and centre == 0 and abs(yaw - math.pi / 2) < 1e-6 and abs(iou_gt_yaw - 1) < 1e-6
     rows = box_errors.class_rows(["car", "pedestrian"], out, {0: 1, 1: 1})
     assert rows[0]["found"] == 1 and abs(rows[0]["centre err m"] - 0.5) < 1e-6
+    assert rows[1]["IoU >= 0.5"] == 1.0 and rows[1]["IoU >= 0.5 with GT yaw"] == 1.0
     empty = box_errors.match_errors(gt, gl, boxes[:0], labels[:0], scores[:0], num_classes=2, score=0.2)
     assert box_errors.class_rows(["car", "pedestrian"], empty, {0: 1, 1: 1})[1] == \
         {"class": "pedestrian", "GT": 1, "found": 0}

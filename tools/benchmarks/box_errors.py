@@ -6,9 +6,11 @@
 For each ground-truth box, the predicted box of the same class (score >= ``--score``) with the highest
 BEV IoU is its match, if that IoU is at least 0.1. Per class: the ground truth found so, the median
 BEV IoU of the matches, the centre error in the ground plane (median and 75th percentile, m), the
-signed median length / width / height errors (m) and the median absolute yaw error (rad). A class
-whose matches have small size errors but a centre error near the box size is limited by where its
-boxes are placed, not by what they are.
+signed median length / width / height errors (m) and the median absolute yaw error (rad); and the
+fraction of the class's ground truth whose match reaches BEV IoU 0.5, as predicted and with the
+prediction's yaw replaced by the ground truth's (an oracle for heading). A class whose matches have
+small size errors but a centre error near the box size is limited by where its boxes are placed, not
+by what they are; one that gains much from the oracle heading loses its AP to yaw.
 """
 from __future__ import annotations
 
@@ -32,7 +34,8 @@ def add_arguments(parser):
 
 def match_errors(gt_boxes: torch.Tensor, gt_labels: torch.Tensor, boxes: torch.Tensor, labels: torch.Tensor,
                  scores: torch.Tensor, num_classes: int, score: float) -> Dict[int, List[List[float]]]:
-    """Class -> one ``[IoU, centre error, dl, dw, dh, |dyaw|]`` per ground-truth box with a match."""
+    """Class -> one ``[IoU, centre error, dl, dw, dh, |dyaw|, IoU with the GT yaw]`` per ground-truth box
+    with a match (the last: the match's BEV IoU had it the ground truth's yaw)."""
     from lidar3d.ops.boxes import box_iou_bev
 
     out: Dict[int, List[List[float]]] = {c: [] for c in range(num_classes)}
@@ -46,18 +49,24 @@ def match_errors(gt_boxes: torch.Tensor, gt_labels: torch.Tensor, boxes: torch.T
         for k in torch.nonzero(best_iou >= 0.1).flatten().tolist():
             d = q[best[k]] - g[k]
             yaw = torch.atan2(torch.sin(d[6]), torch.cos(d[6])).abs()
+            turned = q[best[k]].clone()
+            turned[6] = g[k, 6]
+            iou_gt_yaw = box_iou_bev(g[k:k + 1], turned[None])[0, 0]
             out[c].append([float(best_iou[k]), float(torch.hypot(d[0], d[1])), float(d[3]), float(d[4]), float(d[5]),
-                           float(yaw)])
+                           float(yaw), float(iou_gt_yaw)])
     return out
 
 
 def class_rows(names, found: Dict[int, List[List[float]]], num_gt: Dict[int, int]) -> List[dict]:
     rows = []
     for c, name in enumerate(names):
-        a = np.array(found[c]).reshape(-1, 6)
+        a = np.array(found[c]).reshape(-1, 7)
         row = {"class": name, "GT": num_gt[c], "found": len(a)}
         if len(a):
-            row.update({"median IoU": float(np.median(a[:, 0])), "centre err m": float(np.median(a[:, 1])),
+            row.update({"median IoU": float(np.median(a[:, 0])),
+                        "IoU >= 0.5": float((a[:, 0] >= 0.5).sum() / max(1, num_gt[c])),
+                        "IoU >= 0.5 with GT yaw": float((a[:, 6] >= 0.5).sum() / max(1, num_gt[c])),
+                        "centre err m": float(np.median(a[:, 1])),
                         "centre err p75 m": float(np.percentile(a[:, 1], 75)), "dl m": float(np.median(a[:, 2])),
                         "dw m": float(np.median(a[:, 3])), "dh m": float(np.median(a[:, 4])),
                         "abs dyaw rad": float(np.median(a[:, 5]))})
@@ -96,7 +105,9 @@ def run(args):
                 + (f", every {args.every}th sample" if args.every > 1 else "")
                 + f". A ground-truth box is found when a prediction of its class (score >= {args.score:g}) overlaps "
                 "it with BEV IoU >= 0.1; the best such prediction is its match. Errors are prediction minus "
-                "ground truth over the matches: centre in the ground plane, signed size medians, absolute yaw.\n\n"
+                "ground truth over the matches: centre in the ground plane, signed size medians, absolute yaw. "
+                "`IoU >= 0.5`: the fraction of the class's ground truth whose match reaches BEV IoU 0.5; `with GT "
+                "yaw`: the same with each match turned to its ground truth's yaw.\n\n"
                 + markdown_table(rows))
         write_section("Box errors of a trained detector (tools/benchmarks/box_errors.py)", body,
                       "python tools/benchmark.py box_errors " + " ".join(sys.argv[2:]))
