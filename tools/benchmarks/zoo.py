@@ -101,13 +101,16 @@ FAMILIES: Dict[str, Family] = {
     "centerpoint_nus": Family(
         title="CenterPoint on Sim3DLidar nuScenes-like (car / pedestrian / cyclist)",
         rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu.py", label="CenterPoint"),
-              Row("gha", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_gha.py", label="CenterPoint + GHA")],
+              Row("gha", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_gha.py", label="CenterPoint + GHA"),
+              Row("stride4", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_stride4.py",
+                  label="CenterPoint, BEV stride 4")],
         metrics=("AP_car@0.7", "AP_car@0.5", "AP_pedestrian@0.5", "AP_cyclist@0.5", "mAP_bev@0.5"), scale=100.0,
         notes="BEV AP (BoxAP, VOC rule) on Sim3DLidar nuScenes-like val (100 frames) / test (200 frames) within "
               "25.6 m. Against centerpoint_voxelnet_sim3d.py: +-25.6 m x [-3, 1] m (0.1 x 0.1 x 0.2 m voxels, BEV "
               "stride 8), sparse encoder 16-32-64-64, SECOND 64 / 128 with one block per stage, FPN 64 + 64, "
               "32-channel head convs, 300 cached training frames, batch 4, 1200 iterations of OneCycle AdamW; "
-              "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2)."),
+              "the GHA block (L = 2, c = 64) sits at the end of the sparse encoder (thesis 7.4.2). The stride-4 row "
+              "drops the encoder's last stride-2 stage (0.4 m BEV cells)."),
     "centerpoint_jrdb": Family(
         title="CenterPoint on Sim3DLidar JRDB-like (persons)",
         rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_jrdb_cpu.py", label="CenterPoint"),
