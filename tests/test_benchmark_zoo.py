@@ -95,8 +95,8 @@ def test_val_gain_over_the_last_fifth_reads_the_log(tmp_path):
     log = [dict(mode="train", iter=100, loss=1.0)] + [dict(mode="val", iter=i, mIoU=v) for i, v in
                                                        ((300, 0.5), (600, 0.70), (720, 0.74), (800, 0.75), (900, 0.76))]
     (tmp_path / "log.jsonl").write_text("\n".join(json.dumps(r) for r in log) + "\n")
-    assert abs(zoo.val_gain_last_fifth(str(tmp_path), "mIoU") - (0.76 - 0.74)) < 1e-12   # 720 <= 4/5 * 900
-    assert zoo.val_gain_last_fifth(str(tmp_path), "acc") is None
+    assert abs(zoo.val_gain_last_fifth(zoo._read_log(str(tmp_path)), "mIoU") - (0.76 - 0.74)) < 1e-12   # 720 <= 4/5 * 900
+    assert zoo.val_gain_last_fifth(zoo._read_log(str(tmp_path)), "acc") is None
     fam = zoo.FAMILIES["minkunet"]
     ev = dict(val={"mIoU": 0.76, "acc": 0.9}, test={"mIoU": 0.75, "acc": 0.9}, iterations=900, wall_seconds=1.0,
               params=10)
@@ -113,5 +113,5 @@ def test_train_seconds_is_robust_to_pauses_and_resumes(tmp_path):
             dict(mode="train", iter=100, time=1.0)]
     (tmp_path / "log.jsonl").write_text("\n".join(json.dumps(r) for r in log) + "\n")
     # re-logged intervals win: times 1.0, 1.1, 1.0, 1.0 -> median 1.0 per iteration, 100 iterations
-    assert zoo.train_seconds(str(tmp_path)) == pytest.approx(100.0)
-    assert zoo.train_seconds(str(tmp_path / "none")) == 0.0
+    assert zoo.train_seconds(zoo._read_log(str(tmp_path))) == pytest.approx(100.0)
+    assert zoo.train_seconds(zoo._read_log(str(tmp_path / "none"))) == 0.0

@@ -130,13 +130,15 @@ class BoxAP(BaseMetric):
                 det, gt = torch.from_numpy(r["boxes"][dm][:, :7]), torch.from_numpy(r["gt_boxes"][gm][:, :7])
                 iou = iou_fn(det.double(), gt.double()).numpy()
                 sc = r["scores"][dm]
+                keep = np.ones(len(sc), dtype=bool)
+                any_ignored = bool(ignored.any())   # detections whose best match is an ignored box drop out
+                if any_ignored:
+                    best_iou, best_ignored = iou.max(1), ignored[iou.argmax(1)]
                 for t in self.iou_thresholds:
                     tp = match_detections(iou, sc, t, self.strict)
-                    keep = np.ones(len(sc), dtype=bool)
-                    if ignored.any():   # detections whose best match is an ignored box drop out
-                        best_iou = iou.max(1)
+                    if any_ignored:
                         hit = best_iou > t if self.strict else best_iou >= t
-                        keep = ~(hit & ignored[iou.argmax(1)])
+                        keep = ~(hit & best_ignored)
                     tps[(c, t)].append(tp[keep])
                     scores[(c, t)].append(sc[keep])
         out: Dict[str, float] = {}

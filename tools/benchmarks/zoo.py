@@ -184,12 +184,12 @@ def _max_iters(work: str, row: Row) -> Optional[int]:
     return int(tc["max_iters"]) if not tc.get("by_epoch", True) else None
 
 
-def train_seconds(work: str) -> float:
-    """Training time of a run: the median of its logged mean iteration times (one per LoggerHook
-    interval; after a resume the re-logged interval wins) times its last logged iteration. The median
-    keeps out the intervals in which the process stood paused or shared the machine, and validation
-    is not in the logged times."""
-    by_iter = {r["iter"]: r["time"] for r in _read_log(work)
+def train_seconds(log: List[dict]) -> float:
+    """Training time of a run from its ``log.jsonl`` records: the median of its logged mean iteration
+    times (one per LoggerHook interval; after a resume the re-logged interval wins) times its last
+    logged iteration. The median keeps out the intervals in which the process stood paused or shared
+    the machine, and validation is not in the logged times."""
+    by_iter = {r["iter"]: r["time"] for r in log
                if r.get("mode") == "train" and isinstance(r.get("time"), (int, float))}
     return statistics.median(by_iter.values()) * max(by_iter) if by_iter else 0.0
 
@@ -232,7 +232,7 @@ def evaluate(family: Family, row: Row, seed: int, work: str) -> dict:
                                     runner.build_evaluator(runner._val_evaluator_cfg, "val_evaluator")),
                test=runner.test())
     out.update(params=sum(p.numel() for p in runner.raw_model.parameters()), iterations=n,
-               wall_seconds=train_seconds(work), checkpoint=os.path.relpath(ckpt, REPO))
+               wall_seconds=train_seconds(_read_log(work)), checkpoint=os.path.relpath(ckpt, REPO))
     with open(os.path.join(work, "zoo_eval.json"), "w") as f:
         strict_json.dump(out, f, indent=1)
     return out
@@ -252,11 +252,11 @@ def train_commit(work: str, known: str = "") -> str:
     return known or _commit()
 
 
-def val_gain_last_fifth(work: str, metric: str) -> Optional[float]:
-    """How much the validation ``metric`` rose over a run's last fifth: its value at the final
-    validation minus its value at the last validation at or before 4/5 of the final iteration (None
-    without two such validations). Near zero on a run whose curve has flattened."""
-    val = [r for r in _read_log(work) if r.get("mode") == "val" and isinstance(r.get(metric), (int, float))]
+def val_gain_last_fifth(log: List[dict], metric: str) -> Optional[float]:
+    """How much the validation ``metric`` rose over a run's last fifth, from its ``log.jsonl`` records:
+    its value at the final validation minus its value at the last validation at or before 4/5 of the
+    final iteration (None without two such validations). Near zero on a run whose curve has flattened."""
+    val = [r for r in log if r.get("mode") == "val" and isinstance(r.get(metric), (int, float))]
     if len(val) < 2:
         return None
     last = val[-1]
@@ -513,10 +513,11 @@ def run(args) -> dict:
         known = next((r["commit"] for r in records if mine(r) and r.get("commit")), "")
         records = [r for r in records if not mine(r)]
         work = run_dir(root, row, seed)
-        if _read_log(work):                      # evaluations cached before train_seconds kept another sum
-            ev = dict(ev, wall_seconds=train_seconds(work))
+        log = _read_log(work)
+        if log:                                  # the log, not a cached zoo_eval.json, gives the time
+            ev = dict(ev, wall_seconds=train_seconds(log))
         records += records_for(name, fam, row, seed, ev, train_commit(work, known),
-                               val_gain_last_fifth(work, fam.metrics[0]))
+                               val_gain_last_fifth(log, fam.metrics[0]))
     if not args.no_write:
         _save_records(records)
         write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, root)
