@@ -83,6 +83,22 @@ def test_fps_matches_brute_force_per_sample():
     assert torch.equal(one, torch.tensor(_brute_fps(xyz[:50].numpy(), 6)))
 
 
+def test_fps_ragged_batch_with_ties_matches_brute_force():
+    # samples of very different sizes (padded slots must never be picked) on an integer grid (ties)
+    g = torch.Generator().manual_seed(3)
+    sizes = [7, 400, 60]
+    xyz = torch.randint(-5, 6, (sum(sizes), 3), generator=g).float()
+    batch = torch.repeat_interleave(torch.arange(3), torch.tensor(sizes))
+    counts = torch.tensor([7, 50, 12])
+    out = farthest_point_sample(xyz, batch, counts)
+    pos = 0
+    for b in range(3):
+        rows = torch.nonzero(batch == b).squeeze(1)
+        ref = rows[_brute_fps(xyz[rows].numpy(), int(counts[b]))]
+        assert torch.equal(out[pos:pos + int(counts[b])], ref)
+        pos += int(counts[b])
+
+
 def test_fps_fewer_points_than_requested_repeats_first():
     xyz = torch.rand(3, 3)
     out = farthest_point_sample(xyz, None, 5)
