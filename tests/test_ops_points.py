@@ -167,3 +167,14 @@ def test_knn_kdtree_backend_equals_torch():
     assert torch.equal(i_a == -1, knn(q, r[:3], 5, qb, rb[:3], backend="torch")[0] == -1)
     with pytest.raises(ValueError, match="backend"):
         knn(q, r, 2, backend="faiss")
+
+
+def test_squared_distances_exact_and_differentiable():
+    from lidar3d.ops.knn import squared_distances
+    g = torch.Generator().manual_seed(5)
+    q, r = torch.randn(40, 3, generator=g) * 7, torch.randn(90, 3, generator=g) * 7
+    ref = ((q[:, None, :] - r[None, :, :]) ** 2).sum(-1)
+    assert torch.equal(squared_distances(q, r), ref)          # same arithmetic, so the same bits
+    qq = q.clone().requires_grad_()
+    squared_distances(qq, r).sum().backward()                 # no in-place step under autograd
+    torch.testing.assert_close(qq.grad, 2 * (q[:, None, :] - r[None, :, :]).sum(1), rtol=1e-5, atol=1e-3)

@@ -50,24 +50,25 @@ def farthest_point_sample(xyz: torch.Tensor, batch: Optional[torch.Tensor] = Non
     real = slot[None, :] < sizes[:, None]
     start_t = torch.tensor(starts[:-1], device=device)
     rows = order[(start_t[:, None] + slot[None, :]).clamp_max(max(n - 1, 0))]
-    # one contiguous [B, n_max] plane per axis: the per-step distance is then six elementwise ops on
-    # contiguous rows (a sum over a size-3 inner dim was 4x slower on CPU), with the same
-    # arithmetic, so the same picks
-    px, py, pz = xyz[rows].float().permute(2, 0, 1).contiguous().unbind(0)
+    # one contiguous [B, n_max] plane per axis: each step's distance is elementwise ops on contiguous
+    # rows with the arithmetic of a sum over the last dim, so the same picks (that sum over a size-3
+    # inner dim ran about 4x slower on CPU)
+    planes = xyz[rows].float().permute(2, 0, 1).contiguous()       # [3, B, n_max]
     # padded slots start at -1: the minimum with any distance (>= 0) keeps them there, never picked
-    min_d = torch.where(real, torch.full_like(px, float("inf")), torch.full_like(px, -1.0))
-    chosen = torch.zeros((B, s_max), dtype=torch.long, device=device)
+    min_d = torch.where(real, torch.full_like(planes[0], float("inf")), torch.full_like(planes[0], -1.0))
     cur = torch.zeros(B, dtype=torch.long, device=device)
     ar = torch.arange(B, device=device)
-    d, term = torch.empty_like(px), torch.empty_like(px)
+    d, term = torch.empty_like(min_d), torch.empty_like(min_d)
+    picks = []
     for s in range(s_max):
-        chosen[:, s] = cur
-        torch.sub(px, px[ar, cur][:, None], out=d).mul_(d)
-        for plane in (py, pz):
-            torch.sub(plane, plane[ar, cur][:, None], out=term)
-            d.add_(term.mul_(term))
+        picks.append(cur)
+        centre = planes[:, ar, cur, None]                             # [3, B, 1]
+        torch.sub(planes[0], centre[0], out=d).mul_(d)
+        for a in (1, 2):
+            d.add_(torch.sub(planes[a], centre[a], out=term).mul_(term))
         torch.minimum(min_d, d, out=min_d)
         cur = torch.argmax(min_d, dim=1)
+    chosen = torch.stack(picks, dim=1)                               # [B, s_max]
     picked = rows[ar[:, None], chosen]  # [B, s_max]
     keep = torch.arange(s_max, device=device)[None, :] < counts_req[:, None]
     return picked[keep]

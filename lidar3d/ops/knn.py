@@ -19,8 +19,19 @@ def _check_xyz(x: torch.Tensor, name: str) -> None:
 
 
 def squared_distances(query: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
-    """``[M, N]`` squared Euclidean distances, from coordinate differences (no cancellation error)."""
-    return (query[:, None, :] - ref[None, :, :]).pow(2).sum(-1)
+    """``[M, N]`` squared Euclidean distances, from coordinate differences (no cancellation error).
+
+    Summed axis by axis on ``[M, N]`` planes (x, then y, then z: the arithmetic of a sum over the
+    last dim, so the same values); a ``[M, N, 3]`` difference summed over its size-3 dim ran about
+    3x slower on CPU. In place unless autograd needs the intermediates."""
+    q, r = query.t(), ref.t()
+    if torch.is_grad_enabled() and (query.requires_grad or ref.requires_grad):
+        return sum((q[a][:, None] - r[a][None, :]).square() for a in range(3))
+    d = torch.sub(q[0][:, None], r[0][None, :]).square_()
+    term = torch.empty_like(d)
+    for a in (1, 2):
+        d.add_(torch.sub(q[a][:, None], r[a][None, :], out=term).square_())
+    return d
 
 
 def _kdtree_knn(q: torch.Tensor, r: torch.Tensor, k: int) -> torch.Tensor:
