@@ -66,17 +66,22 @@ def _brute_fps(xyz, s):
     return chosen
 
 
+def _assert_brute_force_per_sample(out, xyz, batch, counts):
+    """``out`` holds each sample's brute-force FPS picks, grouped by sample in batch order."""
+    pos = 0
+    for b in range(len(counts)):
+        rows = torch.nonzero(batch == b).squeeze(1)
+        ref = rows[_brute_fps(xyz[rows].numpy(), int(counts[b]))]
+        assert torch.equal(out[pos:pos + int(counts[b])], ref)
+        pos += int(counts[b])
+
+
 def test_fps_matches_brute_force_per_sample():
     xyz, batch = _cloud(300, 3, 2)
     counts = torch.tensor([5, 17, 9])
     out = farthest_point_sample(xyz, batch, counts)
     assert out.shape == (31,)
-    pos = 0
-    for b in range(3):
-        rows = torch.nonzero(batch == b).squeeze(1)
-        ref = rows[_brute_fps(xyz[rows].numpy(), int(counts[b]))]
-        assert torch.equal(out[pos:pos + int(counts[b])], ref)
-        pos += int(counts[b])
+    _assert_brute_force_per_sample(out, xyz, batch, counts)
     same = farthest_point_sample(xyz, batch, 4)
     assert same.shape == (12,)
     one = farthest_point_sample(xyz[:50], None, 6)
@@ -91,12 +96,7 @@ def test_fps_ragged_batch_with_ties_matches_brute_force():
     batch = torch.repeat_interleave(torch.arange(3), torch.tensor(sizes))
     counts = torch.tensor([7, 50, 12])
     out = farthest_point_sample(xyz, batch, counts)
-    pos = 0
-    for b in range(3):
-        rows = torch.nonzero(batch == b).squeeze(1)
-        ref = rows[_brute_fps(xyz[rows].numpy(), int(counts[b]))]
-        assert torch.equal(out[pos:pos + int(counts[b])], ref)
-        pos += int(counts[b])
+    _assert_brute_force_per_sample(out, xyz, batch, counts)
 
 
 def test_fps_fewer_points_than_requested_repeats_first():
