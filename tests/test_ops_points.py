@@ -106,20 +106,52 @@ def test_fps_fewer_points_than_requested_repeats_first():
     assert farthest_point_sample(torch.zeros(0, 3), None, 4).numel() == 0
 
 
-def test_ball_query_matches_brute_force():
+def _brute_ball(q, qb, r, rb, radius, k):
+    """The PointNet++ ball query by the full distance matrix: first k refs inside, padded with the first."""
+    d = ((q[:, None] - r[None]) ** 2).sum(-1)
+    out = torch.full((len(q), k), -1, dtype=torch.long)
+    for i in range(len(q)):
+        inside = torch.nonzero((d[i] < radius ** 2) & (rb == qb[i])).squeeze(1)[:k]
+        if len(inside):
+            out[i] = torch.cat([inside, inside[:1].repeat(k - len(inside))])
+    return out
+
+
+@pytest.mark.parametrize("path", ["dense", "grid"])
+def test_ball_query_matches_brute_force(path, monkeypatch):
+    bq = importlib.import_module("lidar3d.ops.ball_query")
+    monkeypatch.setattr(bq, "GRID_MIN_REFS", 1 << 40 if path == "dense" else 0)
     q, qb = _cloud(60, 2, 3)
     r, rb = _cloud(200, 2, 4)
-    radius, k = 0.2, 6
-    out = ball_query(q, r, radius, k, qb, rb)
-    d = ((q[:, None] - r[None]) ** 2).sum(-1)
-    for i in range(60):
-        inside = torch.nonzero((d[i] < radius ** 2) & (rb == qb[i])).squeeze(1)[:k]
-        if len(inside) == 0:
-            assert (out[i] == -1).all()
-        else:
-            exp = torch.cat([inside, inside[:1].repeat(k - len(inside))])
-            assert torch.equal(out[i], exp)
+    assert torch.equal(ball_query(q, r, 0.2, 6, qb, rb), _brute_ball(q, qb, r, rb, 0.2, 6))
     assert (ball_query(q, r, 1e-9, 3) == -1).all()
+    # refs on a 0.1 m lattice (distances exactly at the radius), a tight cluster, queries far outside
+    g = torch.Generator().manual_seed(7)
+    lattice = torch.randint(-4, 5, (300, 3), generator=g).float() * 0.1
+    cluster = torch.randn(300, 3, generator=g) * 0.05
+    far = torch.tensor([[50.0, 0.0, 0.0], [-3.0, 9.0, 1.0]])
+    for refs in (lattice, cluster):
+        queries = torch.cat([refs[:40], far, torch.randn(20, 3, generator=g)])
+        zeros_q, zeros_r = torch.zeros(len(queries), dtype=torch.long), torch.zeros(len(refs), dtype=torch.long)
+        for radius, k in ((0.1, 8), (0.2, 64), (0.35, 3)):
+            assert torch.equal(ball_query(queries, refs, radius, k),
+                               _brute_ball(queries, zeros_q, refs, zeros_r, radius, k)), (radius, k)
+
+
+def test_ball_query_grid_falls_back_for_nan_refs_and_huge_extents(monkeypatch):
+    bq = importlib.import_module("lidar3d.ops.ball_query")
+    monkeypatch.setattr(bq, "GRID_MIN_REFS", 0)
+    r, _ = _cloud(100, 1, 8)
+    q = r[:10].clone()
+    zq, zr = torch.zeros(10, dtype=torch.long), torch.zeros(100, dtype=torch.long)
+    with_nan = r.clone()
+    with_nan[5] = float("nan")                  # a NaN ref is never inside, as with the distance matrix
+    assert not bq._grid_fits(with_nan, 0.2)
+    assert torch.equal(ball_query(q, with_nan, 0.2, 4), _brute_ball(q, zq, with_nan, zr, 0.2, 4))
+    spread = r.clone()
+    spread[0] = 1e18                            # more cells than int64 keys hold
+    assert not bq._grid_fits(spread, 1e-3)
+    assert bq._grid_fits(r, 0.2)
 
 
 def test_group_points_and_three_nn_interpolate():
