@@ -37,6 +37,9 @@ class BaseDataset(Dataset):
     def __init__(self, pipeline: Optional[List[dict]] = None, test_mode: bool = False):
         self.pipeline = Compose(pipeline)
         self.test_mode = test_mode
+        #: the training epoch of the next ``__getitem__`` (set by the runner's ``SeededDataset``);
+        #: stamped into ``meta['epoch']`` so that seeded transforms draw per (seed, index, epoch)
+        self.epoch: Optional[int] = None
 
     @property
     def metainfo(self) -> Dict[str, Any]:
@@ -47,7 +50,10 @@ class BaseDataset(Dataset):
 
     def __getitem__(self, index: int) -> Dict[str, Any]:
         sample = self.get_sample(index)
-        sample.setdefault("meta", {}).setdefault("index", int(index))
+        meta = sample.setdefault("meta", {})
+        meta.setdefault("index", int(index))
+        if self.epoch is not None:
+            meta["epoch"] = int(self.epoch)
         out = self.pipeline(sample)
         if out is None:
             raise RuntimeError(f"{type(self).__name__}[{index}]: the pipeline dropped the sample "

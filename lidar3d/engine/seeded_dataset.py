@@ -42,6 +42,8 @@ class SeededDataset(Dataset):
             random.seed(s)
             np.random.seed(s)
             torch.random.default_generator.manual_seed(s)  # CPU only: CUDA streams stay untouched
+            if hasattr(self.dataset, "epoch"):
+                self.dataset.epoch = int(epoch)            # seeded transforms read it from meta['epoch']
             return self.dataset[index]
         finally:
             random.setstate(py)

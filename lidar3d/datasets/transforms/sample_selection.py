@@ -1,10 +1,12 @@
 """Seeded randomness for transforms: the same seed gives the same augmentation sequence.
 
-A transform built with ``seed=s`` draws from ``numpy.random.default_rng([s, index, call])`` where
-``index`` is the sample's dataset index (``meta['index']``) and ``call`` counts how often this transform
-instance has seen that index. So a run is reproducible under a seed, each epoch differs from the last,
-and the result does not depend on which DataLoader worker handles a sample. ``seed=None`` draws fresh
-entropy (not reproducible).
+A transform built with ``seed=s`` draws from ``numpy.random.default_rng([s, index, epoch])`` where
+``index`` is the sample's dataset index (``meta['index']``) and ``epoch`` the training epoch
+(``meta['epoch']``, stamped by the runner's dataset wrapper). So a run is reproducible under a seed,
+each epoch differs from the last, and the result depends neither on which DataLoader worker handles
+a sample nor on whether the run was resumed. Outside a runner (no ``meta['epoch']``) ``epoch`` is the
+number of times this transform instance has seen that index. ``seed=None`` draws fresh entropy (not
+reproducible).
 """
 from __future__ import annotations
 
@@ -23,7 +25,10 @@ class SeededTransform:
     def rng(self, sample: dict) -> np.random.Generator:
         if self.seed is None:
             return np.random.default_rng()
-        index = int(sample.get("meta", {}).get("index", -1)) + 1
+        meta = sample.get("meta", {})
+        index = int(meta.get("index", -1)) + 1
+        if "epoch" in meta:
+            return np.random.default_rng([int(self.seed), index, int(meta["epoch"])])
         call = self._calls.get(index, 0)
         self._calls[index] = call + 1
         return np.random.default_rng([int(self.seed), index, call])
