@@ -12,7 +12,7 @@ from typing import Optional
 import torch
 
 from .batching import batch_or_zeros, group_by_batch, num_batches
-from .knn import CHUNK_ELEMENTS, _check_xyz, squared_distances
+from .knn import CHUNK_ELEMENTS, _check_xyz, squared_distances, sum_of_squared_differences
 
 #: A sample with more reference points than this searches the grid cells around each query
 #: instead of all its refs.
@@ -68,7 +68,12 @@ def _dense_first_inside(query, q_rows, r_xyz, radius: float, kk: int):
     for s in range(0, q_rows.numel(), step):
         rows = q_rows[s:s + step]
         inside = squared_distances(query[rows], r_xyz) < float(radius) ** 2
-        yield rows, torch.topk(torch.where(inside, rank, nr), kk, dim=1, largest=False, sorted=True).values
+        yield rows, _first_k(inside, rank, nr, kk)
+
+
+def _first_k(inside: torch.Tensor, positions: torch.Tensor, nr: int, kk: int) -> torch.Tensor:
+    """The ``kk`` smallest ``positions`` where ``inside`` per row, ascending, ``nr`` where fewer."""
+    return torch.topk(torch.where(inside, positions, nr), kk, dim=1, largest=False, sorted=True).values
 
 
 def _grid_fits(r_xyz: torch.Tensor, radius: float) -> bool:
@@ -87,6 +92,7 @@ def _grid_first_inside(query, q_rows, r_xyz, radius: float, kk: int):
     device = r_xyz.device
     nr = r_xyz.shape[0]
     q_xyz = query[q_rows]
+    r_planes = r_xyz.t().contiguous()                                   # [3, nr]: gathers read one plane
     # cells a little wider than the radius, so rounding cannot put a ref inside the ball two cells away
     cell = float(radius) * (1 + 1e-4) + 1e-12
     origin = r_xyz.min(0).values
@@ -123,11 +129,9 @@ def _grid_first_inside(query, q_rows, r_xyz, radius: float, kk: int):
         seg = seg.clamp_max(26)
         within = slot - (end.gather(1, seg) - cnt.gather(1, seg))
         cand = by_cell[(st.gather(1, seg) + within).clamp(0, nr - 1)]             # positions in r_xyz
-        # the same arithmetic as squared_distances (x, then y, then z), so the same inside test
+        # the arithmetic of squared_distances, so the same inside test as the dense path
         q = q_xyz[pick]
-        d = (q[:, None, 0] - r_xyz[cand, 0]).square_()
-        for a in (1, 2):
-            d.add_((q[:, None, a] - r_xyz[cand, a]).square_())
+        d = sum_of_squared_differences([q[:, None, a] for a in range(3)], [r_planes[a][cand] for a in range(3)])
         inside = valid & (d < float(radius) ** 2)
-        yield q_rows[pick], torch.topk(torch.where(inside, cand, nr), kk, dim=1, largest=False, sorted=True).values
+        yield q_rows[pick], _first_k(inside, cand, nr, kk)
         s = e

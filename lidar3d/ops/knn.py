@@ -21,16 +21,22 @@ def _check_xyz(x: torch.Tensor, name: str) -> None:
 def squared_distances(query: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
     """``[M, N]`` squared Euclidean distances, from coordinate differences (no cancellation error).
 
-    Summed axis by axis on ``[M, N]`` planes (x, then y, then z: the arithmetic of a sum over the
-    last dim, so the same values); a ``[M, N, 3]`` difference summed over its size-3 dim ran about
-    3x slower on CPU. In place unless autograd needs the intermediates."""
+    Summed axis by axis on ``[M, N]`` planes (see :func:`sum_of_squared_differences`); a ``[M, N, 3]``
+    difference summed over its size-3 dim ran about 3x slower on CPU."""
     q, r = query.t(), ref.t()
-    if torch.is_grad_enabled() and (query.requires_grad or ref.requires_grad):
-        return sum((q[a][:, None] - r[a][None, :]).square() for a in range(3))
-    d = torch.sub(q[0][:, None], r[0][None, :]).square_()
+    return sum_of_squared_differences([q[a][:, None] for a in range(3)], [r[a][None, :] for a in range(3)])
+
+
+def sum_of_squared_differences(a, b) -> torch.Tensor:
+    """``sum_i (a[i] - b[i])^2`` over the axes of two length-3 lists of broadcastable tensors, added
+    x, then y, then z: the arithmetic of a sum over a last dim of 3, so every caller gets the same bits.
+    In place unless autograd needs the intermediates."""
+    if torch.is_grad_enabled() and any(t.requires_grad for t in (*a, *b)):
+        return sum((x - y).square() for x, y in zip(a, b))
+    d = torch.sub(a[0], b[0]).square_()
     term = torch.empty_like(d)
-    for a in (1, 2):
-        d.add_(torch.sub(q[a][:, None], r[a][None, :], out=term).square_())
+    for x, y in zip(a[1:], b[1:]):
+        d.add_(torch.sub(x, y, out=term).square_())
     return d
 
 
