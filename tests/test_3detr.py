@@ -169,3 +169,22 @@ def test_given_query_points_replace_fps_queries():
     assert len(model.head.predict(xyz, feats, query_xyz=query)) == 2
     with pytest.raises(ValueError, match="query_xyz"):
         model.head(xyz, feats, query_xyz=query[0])
+
+
+def test_configs_train_with_the_scannet_recipe_losses():
+    """The 3DETR configs weight the losses as 3DETR's ScanNet recipe: a GIoU loss (1) and no-object 0.25.
+
+    3DETR's main.py defaults (GIoU 0) left the box overlap untrained by anything but the L1 terms.
+    """
+    import os
+
+    from lidar3d.config import Config
+
+    root = os.path.join(os.path.dirname(__file__), "..")
+    cfg = Config.fromfile(os.path.join(root, "configs/3detr/3detr_simrooms_cpu.py")).to_dict()["model"]
+    torch.manual_seed(0)
+    model = build(cfg, MODELS)
+    assert model.head.loss_weights["giou"] == 1.0
+    assert float(model.head.class_weight[-1]) == 0.25
+    losses = model.loss(collate([make_room(6)]))
+    assert float(losses["loss_giou"].detach()) > 0
