@@ -6,7 +6,7 @@ import torch
 from lidar3d.datasets.collate import collate
 from lidar3d.evaluation.box_ap import BoxAP
 from lidar3d.models.heads.three_detr_matcher import HungarianMatcher, hungarian_assign
-from lidar3d.registry import MODELS, build
+from lidar3d.registry import HEADS, MODELS, build
 
 CLASSES = ["cube", "bench"]
 
@@ -188,3 +188,40 @@ def test_configs_train_with_the_scannet_recipe_losses():
     assert float(model.head.class_weight[-1]) == 0.25
     losses = model.loss(collate([make_room(6)]))
     assert float(losses["loss_giou"].detach()) > 0
+
+
+def _head_with_outputs(logits, boxes, **test_cfg):
+    """A small head whose last decoder layer returns the given ``logits [1, Q, K+1]`` and ``boxes [1, Q, 7]``."""
+    head = build(dict(type="ThreeDETRHead", in_channels=8, class_names=CLASSES, num_queries=logits.shape[1],
+                      channels=16, ffn_channels=16, num_layers=1, test_cfg=test_cfg), HEADS)
+    head.forward = lambda xyz, feats, query_xyz=None: dict(layers=[dict(logits=logits, boxes=boxes)])
+    return head
+
+
+def test_readout_follows_3detr_evaluation():
+    """Objectness 1 - p(no object) ranks NMS and thresholds; empty boxes go; every class is proposed."""
+    p = torch.tensor([[[0.7, 0.2, 0.1],     # box A: cube, objectness 0.9
+                       [0.5, 0.3, 0.2],     # box B: overlaps A, same best class, objectness 0.8 -> suppressed
+                       [0.1, 0.6, 0.3],     # box C: bench, overlaps A but another class -> kept
+                       [0.25, 0.35, 0.4],   # box D: far away with no points inside -> dropped
+                       [0.02, 0.01, 0.97]]])  # box E: objectness 0.03 < 0.05 -> dropped
+    boxes = torch.tensor([[[0, 0, 0, 1, 1, 1, 0], [0.1, 0, 0, 1, 1, 1, 0], [0, 0.1, 0, 1, 1, 1, 0],
+                           [9, 9, 0, 1, 1, 1, 0], [3, 0, 0, 1, 1, 1, 0]]], dtype=torch.float32)
+    g = torch.Generator().manual_seed(0)
+    cloud = torch.cat([(torch.rand(50, 3, generator=g) - 0.5) * 0.8, torch.tensor([[3.0, 0, 0]]).repeat(10, 1)])
+    points = torch.cat([torch.zeros(60, 1), cloud], 1)
+    xyz, feats = torch.zeros(1, 4, 3), torch.zeros(1, 4, 8)
+    out = _head_with_outputs(p.log(), boxes).predict(xyz, feats, points=points)[0]
+    # A and C, each once per class, scored p(class) x objectness, best first
+    expect = sorted([(0.7 * 0.9, 0, 0.0), (0.2 * 0.9, 1, 0.0), (0.1 * 0.7, 0, 0.1), (0.6 * 0.7, 1, 0.1)], reverse=True)
+    assert out["scores_3d"].tolist() == pytest.approx([e[0] for e in expect], abs=1e-6)
+    assert out["labels_3d"].tolist() == [e[1] for e in expect]
+    assert out["boxes_3d"][:, 1].tolist() == pytest.approx([e[2] for e in expect])
+    # without points the empty box D stays; one box per query, scored by objectness
+    out = _head_with_outputs(p.log(), boxes, per_class_proposal=False).predict(xyz, feats)[0]
+    assert out["scores_3d"].tolist() == pytest.approx([0.9, 0.7, 0.6], abs=1e-6)
+    assert out["labels_3d"].tolist() == [0, 1, 1]
+    # when no box holds enough points, the most object-like one stays
+    far = torch.cat([torch.zeros(5, 1), torch.full((5, 3), 50.0)], 1)
+    out = _head_with_outputs(p.log(), boxes, per_class_proposal=False).predict(xyz, feats, points=far)[0]
+    assert out["scores_3d"].tolist() == pytest.approx([0.9], abs=1e-6)

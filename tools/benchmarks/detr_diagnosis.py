@@ -90,7 +90,8 @@ def evaluate(model, val, class_names, oracle: bool) -> Dict[str, float]:
             gt = [torch.as_tensor(g, dtype=torch.float32) for g in batch["gt_boxes"]]
             labels = [torch.as_tensor(x).long() for x in batch["gt_labels"]]
             query = query_points(model.head, xyz, gt, oracle)
-            metric.process(model.head.predict(xyz, feats, query_xyz=query), batch)
+            metric.process(model.head.predict(xyz, feats, query_xyz=query,
+                                              points=model._points(batch)[:, :4]), batch)
             last = model.head(xyz, feats, query)["layers"][-1]
             p = last["logits"].softmax(-1)
             for b, (qi, gi) in enumerate(model.head.matcher(p, last["boxes"], gt, labels)):

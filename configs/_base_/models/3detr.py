@@ -17,5 +17,6 @@ model = dict(
               matcher=dict(cost_class=1.0, cost_center=0.0, cost_giou=2.0),
               loss_weights=dict(cls=1.0, center=5.0, size=1.0, giou=1.0),
               no_object_weight=0.25,
-              test_cfg=dict(score_threshold=0.05, nms_iou_threshold=0.25, max_per_sample=256)),
+              test_cfg=dict(score_threshold=0.05, nms_iou_threshold=0.25, min_points_in_box=5,
+                            per_class_proposal=True, max_per_sample=None)),
 )

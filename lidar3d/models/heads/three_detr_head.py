@@ -21,7 +21,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from ...ops.boxes import axis_aligned_giou_3d, axis_aligned_iou_3d, box_iou_bev, greedy_suppression
+from ...ops.boxes import (axis_aligned_giou_3d, axis_aligned_iou_3d, box_iou_bev, count_points_in_boxes,
+                          greedy_suppression)
 from ...registry import HEADS
 from .three_detr_matcher import HungarianMatcher
 from ...ops import farthest_point_sample
@@ -83,8 +84,12 @@ class ThreeDETRHead(nn.Module):
         matcher: costs ``dict(cost_class=1, cost_center=0, cost_giou=2)``.
         loss_weights: ``cls, center, size, giou, angle_cls, angle_reg`` (3DETR's defaults).
         no_object_weight: weight of the no-object class in the classification loss.
-        test_cfg: ``score_threshold``, ``nms_iou_threshold`` (class-aware; 3D IoU when axis-aligned, else
-            BEV; None disables NMS), ``max_per_sample``.
+        test_cfg: how boxes are read out, as 3DETR's (and VoteNet's) evaluation does (see ``predict``):
+            ``score_threshold`` on the objectness, ``nms_iou_threshold`` (class-aware; 3D IoU when
+            axis-aligned, else BEV; None disables NMS), ``min_points_in_box`` (boxes holding fewer input
+            points are dropped; 0 keeps them), ``per_class_proposal`` (every kept box once per class,
+            scored p(class) x objectness; False: once, with its best class, scored by objectness) and
+            ``max_per_sample`` (None: all).
     """
 
     def __init__(self, in_channels: int, class_names: Sequence[str], num_queries: int = 256, channels: int = 256,
@@ -118,7 +123,8 @@ class ThreeDETRHead(nn.Module):
         cls_w = torch.ones(self.num_classes + 1)
         cls_w[-1] = float(no_object_weight)
         self.register_buffer("class_weight", cls_w, persistent=False)
-        defaults = dict(score_threshold=0.05, nms_iou_threshold=0.25, max_per_sample=256)
+        defaults = dict(score_threshold=0.05, nms_iou_threshold=0.25, min_points_in_box=5, per_class_proposal=True,
+                        max_per_sample=None)
         unknown = set(test_cfg or {}) - set(defaults)
         if unknown:
             raise KeyError(f"ThreeDETRHead.test_cfg: unknown key(s) {sorted(unknown)}; accepted {sorted(defaults)}")
@@ -234,23 +240,50 @@ class ThreeDETRHead(nn.Module):
 
     # ------------------------------------------------------------------ inference
     @torch.no_grad()
-    def predict(self, xyz: torch.Tensor, feats: torch.Tensor,
-                query_xyz: Optional[torch.Tensor] = None) -> List[Dict[str, torch.Tensor]]:
-        """Per sample ``boxes_3d [K, 7]``, ``scores_3d [K]``, ``labels_3d [K]`` from the last decoder layer."""
+    def predict(self, xyz: torch.Tensor, feats: torch.Tensor, query_xyz: Optional[torch.Tensor] = None,
+                points: Optional[torch.Tensor] = None) -> List[Dict[str, torch.Tensor]]:
+        """Per sample ``boxes_3d [K, 7]``, ``scores_3d [K]``, ``labels_3d [K]`` from the last decoder layer.
+
+        3DETR's readout: objectness = 1 - p(no object). A query's box is kept when it holds at least
+        ``min_points_in_box`` of the sample's input ``points [N, 4+]`` (batch index, x, y, z; None skips
+        the test; when no box of a sample holds enough, its most object-like one stays), when its
+        objectness exceeds ``score_threshold``, and when class-aware NMS in objectness order keeps it.
+        With ``per_class_proposal`` each kept box is reported for every class with score
+        p(class) x objectness, so a box whose best class is wrong still counts for the right one.
+        """
         pred = self(xyz, feats, query_xyz)["layers"][-1]
-        probs = pred["logits"].float().softmax(-1)[..., :self.num_classes]
-        scores, labels = probs.max(-1)
+        probs = pred["logits"].float().softmax(-1)
+        class_probs = probs[..., :self.num_classes]
+        objectness = 1.0 - probs[..., self.num_classes]
+        labels = class_probs.argmax(-1)
+        boxes = pred["boxes"].float()
         cfg = self.test_cfg
+        min_points = int(cfg["min_points_in_box"])
         results = []
-        for b in range(xyz.shape[0]):  # per sample; NMS inside is vectorised
-            ok = scores[b] >= cfg["score_threshold"]
-            bx, sc, lb = pred["boxes"][b][ok].float(), scores[b][ok], labels[b][ok]
-            order = sc.argsort(descending=True)
-            bx, sc, lb = bx[order], sc[order], lb[order]
-            if cfg["nms_iou_threshold"] is not None and bx.shape[0]:
+        for b in range(xyz.shape[0]):  # per sample; the point test and NMS inside are vectorised
+            keep = objectness[b] > cfg["score_threshold"]
+            if points is not None and min_points > 0:
+                cloud = points[points[:, 0].long() == b, 1:4].to(boxes)
+                filled = count_points_in_boxes(cloud, boxes[b]) >= min_points
+                if not bool(filled.any()):
+                    filled[objectness[b].argmax()] = True
+                keep &= filled
+            idx = keep.nonzero()[:, 0]
+            idx = idx[objectness[b, idx].argsort(descending=True)]
+            if cfg["nms_iou_threshold"] is not None and idx.numel():
+                bx, lb = boxes[b, idx], labels[b, idx]
                 iou = axis_aligned_iou_3d(bx, bx) if self.axis_aligned else box_iou_bev(bx, bx)
-                keep = greedy_suppression((iou > cfg["nms_iou_threshold"]) & (lb[:, None] == lb[None, :]))
-                bx, sc, lb = bx[keep], sc[keep], lb[keep]
-            k = cfg["max_per_sample"]
-            results.append(dict(boxes_3d=bx[:k].cpu(), scores_3d=sc[:k].cpu(), labels_3d=lb[:k].cpu()))
+                idx = idx[greedy_suppression((iou > cfg["nms_iou_threshold"]) & (lb[:, None] == lb[None, :]))]
+            if cfg["per_class_proposal"]:
+                k = self.num_classes
+                bx = boxes[b, idx].repeat_interleave(k, 0)
+                sc = (class_probs[b, idx] * objectness[b, idx, None]).reshape(-1)
+                lb = torch.arange(k, device=idx.device).repeat(idx.numel())
+                order = sc.argsort(descending=True)
+                bx, sc, lb = bx[order], sc[order], lb[order]
+            else:
+                bx, sc, lb = boxes[b, idx], objectness[b, idx], labels[b, idx]
+            if cfg["max_per_sample"] is not None:
+                bx, sc, lb = bx[:cfg["max_per_sample"]], sc[:cfg["max_per_sample"]], lb[:cfg["max_per_sample"]]
+            results.append(dict(boxes_3d=bx.cpu(), scores_3d=sc.cpu(), labels_3d=lb.cpu()))
         return results
