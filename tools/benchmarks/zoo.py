@@ -93,14 +93,16 @@ FAMILIES: Dict[str, Family] = {
               Row("ssg4k", "configs/pointnet2/pointnet2_ssg_simrooms_seg_4096pts_cpu.py",
                   label="PointNet++ SSG, half width, 4096 points"),
               Row("ssg_2x", "configs/pointnet2/pointnet2_ssg_simrooms_seg_cpu.py", ("train_cfg.max_iters=3000",),
-                  "PointNet++ SSG, half width, 3000 iterations")],
+                  "PointNet++ SSG, half width, 3000 iterations"),
+              Row("ssg_4x", "configs/pointnet2/pointnet2_ssg_simrooms_seg_cpu.py", ("train_cfg.max_iters=6000",),
+                  "PointNet++ SSG, half width, 6000 iterations")],
         metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
         notes="PointNet++ SSG with half the widths of pointnet2_ssg_simrooms_seg.py in every level, batch 4 of "
               "8192-point rooms, 1500 iterations of cosine AdamW (lr 2e-3) instead of 200 epochs; val / test "
               "rooms sampled to 8192 points as in training (not the 40k points of the MinkUNet rows). The "
               "4096-point row halves the points and the set-abstraction centres (512/128/32/8) and trains "
-              "3000 iterations at lr 4e-3, evaluated on 4096-point rooms. The `3000 iterations` row stretches the "
-              "8192-point schedule to twice the iterations."),
+              "3000 iterations at lr 4e-3, evaluated on 4096-point rooms. The `3000 / 6000 iterations` rows stretch the "
+              "8192-point schedule to twice and four times the iterations."),
     "centerpoint_nus": Family(
         title="CenterPoint on Sim3DLidar nuScenes-like (car / pedestrian / cyclist)",
         rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu.py", label="CenterPoint"),
