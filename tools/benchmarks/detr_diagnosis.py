@@ -91,7 +91,7 @@ def evaluate(model, val, class_names, oracle: bool) -> Dict[str, float]:
             labels = [torch.as_tensor(x).long() for x in batch["gt_labels"]]
             query = query_points(model.head, xyz, gt, oracle)
             metric.process(model.head.predict(xyz, feats, query_xyz=query,
-                                              points=model._points(batch)[:, :4]), batch)
+                                              points=batch["points"][:, :4]), batch)
             last = model.head(xyz, feats, query)["layers"][-1]
             p = last["logits"].softmax(-1)
             for b, (qi, gi) in enumerate(model.head.matcher(p, last["boxes"], gt, labels)):

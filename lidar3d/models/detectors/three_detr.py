@@ -110,8 +110,8 @@ class ThreeDETR(nn.Module):
 
     @torch.no_grad()
     def predict(self, batch: Dict[str, Any]) -> List[Dict[str, torch.Tensor]]:
-        xyz, feats = self.encode(batch)
-        return self.head.predict(xyz, feats, points=self._points(batch)[:, :4])
+        xyz, feats = self.encode(batch)                      # checks batch['points'] once
+        return self.head.predict(xyz, feats, points=batch["points"][:, :4])
 
     def forward(self, batch: Dict[str, Any], mode: str = "loss"):
         return self.loss(batch) if mode == "loss" else self.predict(batch)

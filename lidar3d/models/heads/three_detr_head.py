@@ -275,15 +275,13 @@ class ThreeDETRHead(nn.Module):
                 iou = axis_aligned_iou_3d(bx, bx) if self.axis_aligned else box_iou_bev(bx, bx)
                 idx = idx[greedy_suppression((iou > cfg["nms_iou_threshold"]) & (lb[:, None] == lb[None, :]))]
             if cfg["per_class_proposal"]:
-                k = self.num_classes
-                bx = boxes[b, idx].repeat_interleave(k, 0)
+                bx = boxes[b, idx].repeat_interleave(self.num_classes, 0)
                 sc = (class_probs[b, idx] * objectness[b, idx, None]).reshape(-1)
-                lb = torch.arange(k, device=idx.device).repeat(idx.numel())
+                lb = torch.arange(self.num_classes, device=idx.device).repeat(idx.numel())
                 order = sc.argsort(descending=True)
                 bx, sc, lb = bx[order], sc[order], lb[order]
             else:
                 bx, sc, lb = boxes[b, idx], objectness[b, idx], labels[b, idx]
-            if cfg["max_per_sample"] is not None:
-                bx, sc, lb = bx[:cfg["max_per_sample"]], sc[:cfg["max_per_sample"]], lb[:cfg["max_per_sample"]]
-            results.append(dict(boxes_3d=bx.cpu(), scores_3d=sc.cpu(), labels_3d=lb.cpu()))
+            k = cfg["max_per_sample"]                                   # None keeps all
+            results.append(dict(boxes_3d=bx[:k].cpu(), scores_3d=sc[:k].cpu(), labels_3d=lb[:k].cpu()))
         return results
