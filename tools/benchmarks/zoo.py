@@ -138,7 +138,9 @@ FAMILIES: Dict[str, Family] = {
               "instead of 40k points per room, set abstraction to 512 points (64-128-128 channels), a 3-layer "
               "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
-              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer."),
+              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer. Full seed 0 "
+              "trained alone on the machine with two torch threads, so its `train min` is shorter than a "
+              "one-thread run's."),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
