@@ -58,11 +58,11 @@ def _train(config, work, tuned, args):
 def run(args):
     rows = []
     for config in args.configs.split(","):
+        root = tempfile.mkdtemp(prefix="bench_malloc_")
         runs = {False: [], True: []}
-        with tempfile.TemporaryDirectory(prefix="bench_malloc_") as root:
-            for k in range(args.repeats):
-                for tuned in (False, True):
-                    runs[tuned].append(_train(config, os.path.join(root, f"{int(tuned)}_{k}"), tuned, args))
+        for k in range(args.repeats):
+            for tuned in (False, True):
+                runs[tuned].append(_train(config, os.path.join(root, f"{int(tuned)}_{k}"), tuned, args))
         med = {t: (statistics.median(r[0] for r in v), statistics.median(r[1] for r in v)) for t, v in runs.items()}
         rows.append({"config": os.path.basename(config),
                      "default s/iter": round(med[False][0], 3), "tuned s/iter": round(med[True][0], 3),
