@@ -54,19 +54,3 @@ def test_amp_on_cpu_measures_and_says_what_it_does(tmp_path, capsys):
     else:
         assert "bfloat16 is not faster on this CPU" in out and "stays float32" in out
     runner.train()
-
-
-def test_the_tools_keep_freed_memory_unless_told_not_to(monkeypatch):
-    import lidar3d.engine.launch as launch
-
-    calls = []
-    monkeypatch.setattr(launch, "keep_freed_memory", lambda: calls.append(1) or True)
-    monkeypatch.delenv("WORLD_SIZE", raising=False)
-    before = torch.get_num_threads()
-    try:
-        apply_launch_arguments(_args("--threads", "1"), types.SimpleNamespace())
-        assert calls == [1]
-        apply_launch_arguments(_args("--threads", "1", "--keep-malloc-defaults"), types.SimpleNamespace())
-        assert calls == [1]
-    finally:
-        torch.set_num_threads(before)

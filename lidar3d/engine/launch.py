@@ -1,6 +1,5 @@
 """Command-line conventions shared by ``tools/train.py`` and ``tools/test.py``: ``--launcher``,
-``--threads``, ``--amp`` and ``--keep-malloc-defaults``, and a note when the thread count would
-oversubscribe the machine.
+``--threads`` and ``--amp``, and a note when the thread count would oversubscribe the machine.
 
 ``--launcher pytorch`` (MMDetection3D's spelling) requires the environment that ``torchrun`` sets;
 ``none`` (the default) still detects torchrun by itself. On a machine that already runs other jobs,
@@ -10,13 +9,12 @@ say so at start-up and name ``--threads`` / ``OMP_NUM_THREADS=1``.
 from __future__ import annotations
 
 import os
-import sys
 from typing import Callable, Optional
 
 import torch
 
 from ..utils.dist import launched_by_torchrun
-from ..utils.malloc import keep_freed_memory
+import sys
 
 
 def add_launch_arguments(parser) -> None:
@@ -25,9 +23,6 @@ def add_launch_arguments(parser) -> None:
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's, one per core)")
     parser.add_argument("--amp", action="store_true",
                         help="mixed precision: float16 on CUDA; bfloat16 on a CPU where it is faster")
-    parser.add_argument("--keep-malloc-defaults", action="store_true",
-                        help="leave glibc's malloc settings alone (by default the tools keep freed memory "
-                             "for reuse: see lidar3d.utils.malloc)")
 
 
 def _stderr(msg: str) -> None:
@@ -35,8 +30,7 @@ def _stderr(msg: str) -> None:
 
 
 def apply_launch_arguments(args, cfg, log: Callable[[str], None] = _stderr) -> None:
-    """Check ``--launcher``, set ``--threads``, put ``--amp`` into ``cfg``, keep freed memory for reuse
-    (unless ``--keep-malloc-defaults``) and note oversubscription."""
+    """Check ``--launcher``, set ``--threads``, put ``--amp`` into ``cfg`` and note oversubscription."""
     if args.launcher == "pytorch" and not launched_by_torchrun():
         raise SystemExit("--launcher pytorch: start the tool with torchrun, e.g. "
                          "torchrun --nproc_per_node=2 tools/train.py CONFIG --launcher pytorch")
@@ -50,8 +44,6 @@ def apply_launch_arguments(args, cfg, log: Callable[[str], None] = _stderr) -> N
             log(note)
     if args.amp:
         cfg.amp = True
-    if not args.keep_malloc_defaults:
-        keep_freed_memory()
 
 
 def oversubscription_note(threads: Optional[int] = None, load: Optional[float] = None,

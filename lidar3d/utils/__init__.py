@@ -1,4 +1,3 @@
 """Small utilities shared by tests, benchmarks and tools."""
 from . import strict_json  # noqa: F401
 from .saved_tensor_bytes import SavedTensorBytes  # noqa: F401
-from .malloc import keep_freed_memory  # noqa: F401

@@ -495,9 +495,6 @@ def _select(args) -> List[Tuple[str, Family, Row, int]]:
 def run(args) -> dict:
     root = os.path.join(REPO, args.work_root) if not os.path.isabs(args.work_root) else args.work_root
     if args.eval_one:
-        from lidar3d.utils.malloc import keep_freed_memory
-
-        keep_freed_memory()                      # as tools/train.py and tools/test.py do
         name, row_name, seed = args.eval_one
         fam = FAMILIES[name]
         row = [r for r in fam.rows if r.name == row_name][0]
