@@ -139,7 +139,9 @@ FAMILIES: Dict[str, Family] = {
               "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
               "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer. Full seed 0 "
-              "trained alone on the machine with two torch threads, so its `train min` is shorter than a "
+              "trained alone on the machine with two torch threads and glibc's malloc told to keep freed "
+              "memory (MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=4294967296 "
+              "MALLOC_TOP_PAD_=268435456, which cut its system time), so its `train min` is shorter than a "
               "one-thread run's."),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
