@@ -115,3 +115,40 @@ def test_train_seconds_is_robust_to_pauses_and_resumes(tmp_path):
     # re-logged intervals win: times 1.0, 1.1, 1.0, 1.0 -> median 1.0 per iteration, 100 iterations
     assert zoo.train_seconds(zoo._read_log(str(tmp_path))) == pytest.approx(100.0)
     assert zoo.train_seconds(zoo._read_log(str(tmp_path / "none"))) == 0.0
+
+
+def test_train_child_gets_the_threads_and_the_family_environment(tmp_path, monkeypatch):
+    seen, real_run = {}, zoo.subprocess.run
+
+    def fake_run(cmd, **kwargs):
+        if not any(str(c).endswith("train.py") for c in cmd):
+            return real_run(cmd, **kwargs)       # the commit lookup
+        seen.update(cmd=cmd, env=kwargs["env"])
+
+    monkeypatch.setattr(zoo.subprocess, "run", fake_run)
+    monkeypatch.setenv("OMP_NUM_THREADS", "7")
+    row = zoo.Row("a", "configs/x/a.py", ("train_cfg.max_iters=3",))
+    zoo.train(row, 2, str(tmp_path / "w"), threads=2, extra_env={"MALLOC_TOP_PAD_": "1024"})
+    assert seen["env"]["OMP_NUM_THREADS"] == "2" and seen["env"]["MKL_NUM_THREADS"] == "2"
+    assert seen["env"]["MALLOC_TOP_PAD_"] == "1024"
+    assert seen["cmd"][-3:] == ["--cfg-options", "seed=2", "train_cfg.max_iters=3"]
+    zoo.train(row, 2, str(tmp_path / "w"))
+    assert seen["env"]["OMP_NUM_THREADS"] == "1" and "MALLOC_TOP_PAD_" not in seen["env"]
+
+
+def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, monkeypatch):
+    docs = tmp_path / "docs"
+    docs.mkdir()
+    (docs / "model_zoo.md").write_text("# Zoo\n\n## Results\n\nold\n")
+    monkeypatch.setattr(zoo, "REPO", str(tmp_path))
+    monkeypatch.setattr(zoo, "IMG", str(docs / "img"))
+    fam = zoo.FAMILIES["3detr"]
+    assert fam.train_env, "3DETR trains with glibc malloc keeping freed memory"
+    records = zoo.records_for("3detr", fam, fam.rows[0], 0, _ev({m: 0.3 for m in fam.metrics}, {m: 0.2 for m in fam.metrics}))
+    records += zoo.records_for("pointnet2", zoo.FAMILIES["pointnet2"], zoo.FAMILIES["pointnet2"].rows[0], 0,
+                               _ev({"mIoU": 0.8, "acc": 0.9}, {"mIoU": 0.7, "acc": 0.9}))
+    zoo.write_results({}, records, str(tmp_path / "runs"))
+    text = (docs / "model_zoo.md").read_text()
+    detr, pn2 = text.split("### " + fam.title)[1], text.split("### " + fam.title)[0]
+    assert "--families 3detr --seeds 0 --jobs 1 --train-threads 2`" in detr and "trained with `--jobs 1" in detr
+    assert "--train-threads" not in pn2 and "one torch thread, two runs at a time" in pn2

@@ -1,12 +1,13 @@
 """Model-zoo results: train every row of a family for each seed, evaluate val and test, tabulate.
 
     python tools/benchmark.py zoo [--families minkunet,sim2d] [--rows none,gha] [--seeds 0,1] [--jobs 2]
-                                  [--work-root work_dirs/zoo] [--collect] [--no-write]
+                                  [--train-threads 1] [--work-root work_dirs/zoo] [--collect] [--no-write]
 
 A run is one (family, row, seed): ``tools/train.py CONFIG --work-dir WORK_ROOT/<row id>_s<seed>
 --cfg-options seed=<seed> <row overrides> --resume`` in its own process with one torch thread (on a
 2-core machine two such jobs finish sooner than one with two threads; ``--jobs`` sets how many run at
-once), then the final checkpoint is evaluated on the val and test splits. A run whose final checkpoint
+once, ``--train-threads`` the threads of each, and a family's ``train_env`` is added to the child's
+environment), then the final checkpoint is evaluated on the val and test splits. A run whose final checkpoint
 exists is not retrained, and ``--resume`` continues one that was interrupted. ``--collect`` only
 evaluates and tabulates what is there (a run's evaluation is kept in its ``zoo_eval.json`` and reused
 while it is newer than the checkpoint).
@@ -65,8 +66,16 @@ class Family:
     per_class_prefix: str = ""       # e.g. 'IoU/': a per-class table of these keys (val, mean over seeds)
     notes: str = ""                  # what was reduced against the full configs, how to read the table
     test_overrides: Tuple[str, ...] = field(default_factory=tuple)
+    train_env: Dict[str, str] = field(default_factory=dict)   # added to the training child's environment
+    run_options: str = ""            # zoo options the family's runs were made with, e.g. '--jobs 1 --train-threads 2'
 
 
+# glibc malloc keeps freed memory instead of returning it to the kernel and faulting it in again: a
+# 3DETR CPU step spent a third of its time in system time, and these cut a one-thread step beside
+# another training from 2.6 to 1.8 s (configs/3detr/README.md, "Results"). glibc reads them at process
+# start, so they go in the child's environment.
+_KEEP_FREED_MEMORY = {"MALLOC_MMAP_THRESHOLD_": "33554432", "MALLOC_TRIM_THRESHOLD_": "4294967296",
+                      "MALLOC_TOP_PAD_": "268435456"}
 _MK = "configs/minkunet/minkunet14_simrooms_10cm_cpu"
 _CH = "model.channels=((16,16,32),(32,32,64),(64,64,128),(64,32))"
 FAMILIES: Dict[str, Family] = {
@@ -138,11 +147,11 @@ FAMILIES: Dict[str, Family] = {
               "instead of 40k points per room, set abstraction to 512 points (64-128-128 channels), a 3-layer "
               "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
-              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer. Full seed 0 "
-              "trained alone on the machine with two torch threads and glibc's malloc told to keep freed "
-              "memory (MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=4294967296 "
-              "MALLOC_TOP_PAD_=268435456, which cut its system time), so its `train min` is shorter than a "
-              "one-thread run's."),
+              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer. The runs "
+              "train alone on the machine with two torch threads (`--jobs 1 --train-threads 2`) and glibc's "
+              "malloc told to keep freed memory (the family's `train_env`), so `train min` is shorter than a "
+              "one-thread run's.",
+        train_env=_KEEP_FREED_MEMORY, run_options="--jobs 1 --train-threads 2"),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
@@ -208,9 +217,9 @@ def finished(work: str, row: Row) -> bool:
     return n is not None and os.path.exists(os.path.join(work, f"iter_{n}.pth"))
 
 
-def train(row: Row, seed: int, work: str) -> None:
-    """Train (or resume) one run in a child process with one torch thread."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+def train(row: Row, seed: int, work: str, threads: int = 1, extra_env: Optional[Dict[str, str]] = None) -> None:
+    """Train (or resume) one run in a child process with ``threads`` torch threads and ``extra_env`` set."""
+    env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads), **(extra_env or {})}
     cmd = [sys.executable, os.path.join(REPO, "tools", "train.py"), os.path.join(REPO, row.config),
            "--work-dir", work, "--resume", "--cfg-options", f"seed={seed}", *row.overrides]
     os.makedirs(work, exist_ok=True)
@@ -412,14 +421,16 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         if img is None and os.path.exists(os.path.join(IMG, f"zoo_{name}.png")):
             img = os.path.join(IMG, f"zoo_{name}.png")
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
+        command += f" {family.run_options}" if family.run_options else ""
         body = family.notes + "\n\n" + family_table(name, family, records)
+        how = (f"trained with `{family.run_options}`" if family.run_options else
+               "one torch thread, two runs at a time on the 2-core machine, which trains 1.4-1.6x the iterations "
+               "per second of one two-thread run: docs/benchmarks.md, \"Two one-thread trainings against one "
+               "two-thread training\"")
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
                 f"iterations' own time per run, the median logged time per iteration times the iterations, so " \
-                f"neither validation nor the time a run stood paused counts (one torch thread, two runs at a " \
-                f"time on the 2-core machine, " \
-                f"which trains 1.4-1.6x the iterations per second of one two-thread run: docs/benchmarks.md, " \
-                f"\"Two one-thread trainings against one two-thread training\"); `gain, last fifth`: the " \
+                f"neither validation nor the time a run stood paused counts ({how}); `gain, last fifth`: the " \
                 f"validation metric at the end minus its value at the last validation at or before 4/5 of the " \
                 f"iterations (near 0 where the curve has flattened; with a decaying learning rate it does not " \
                 f"say whether a longer schedule would end higher).\n"
@@ -456,6 +467,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rows", default="", help="comma list of row names (default: every row)")
     parser.add_argument("--seeds", default="", help="comma list (default: the family's seeds)")
     parser.add_argument("--jobs", type=int, default=2, help="runs trained at once (one torch thread each)")
+    parser.add_argument("--train-threads", type=int, default=1, help="torch threads of each training run")
     parser.add_argument("--work-root", default="work_dirs/zoo")
     parser.add_argument("--collect", action="store_true", help="do not train: evaluate and tabulate finished runs")
     parser.add_argument("--eval-one", nargs=3, metavar=("FAMILY", "ROW", "SEED"), help=argparse.SUPPRESS)
@@ -507,7 +519,7 @@ def run(args) -> dict:
         name, fam, row, seed = item
         work = run_dir(root, row, seed)
         if not args.collect and not finished(work, row):
-            train(row, seed, work)
+            train(row, seed, work, args.train_threads, fam.train_env)
         if not finished(work, row):
             return item, None
         return item, _evaluate_in_child(name, row, seed, root)
