@@ -58,12 +58,18 @@ def test_mean_std_skips_missing_and_nan():
     assert zoo._mean_std([1.0, 3.0]) == "2.0 ± 1.4"
 
 
-def test_results_section_keeps_every_family_with_records(tmp_path, monkeypatch):
+@pytest.fixture
+def docs(tmp_path, monkeypatch):
+    """A repository root in tmp_path whose docs/model_zoo.md has an old Results section."""
     docs = tmp_path / "docs"
     docs.mkdir()
     (docs / "model_zoo.md").write_text("# Zoo\n\n## Results\n\nold table\n\n## After\n\nkept\n")
     monkeypatch.setattr(zoo, "REPO", str(tmp_path))
     monkeypatch.setattr(zoo, "IMG", str(docs / "img"))
+    return docs
+
+
+def test_results_section_keeps_every_family_with_records(tmp_path, docs):
     records = []
     for fam_name in ("minkunet", "pointnet2"):
         fam = zoo.FAMILIES[fam_name]
@@ -136,12 +142,7 @@ def test_train_child_gets_the_threads_and_the_family_environment(tmp_path, monke
     assert seen["env"]["OMP_NUM_THREADS"] == "1" and "MALLOC_TOP_PAD_" not in seen["env"]
 
 
-def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, monkeypatch):
-    docs = tmp_path / "docs"
-    docs.mkdir()
-    (docs / "model_zoo.md").write_text("# Zoo\n\n## Results\n\nold\n")
-    monkeypatch.setattr(zoo, "REPO", str(tmp_path))
-    monkeypatch.setattr(zoo, "IMG", str(docs / "img"))
+def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, docs):
     fam = zoo.FAMILIES["3detr"]
     assert fam.train_env, "3DETR trains with glibc malloc keeping freed memory"
     records = zoo.records_for("3detr", fam, fam.rows[0], 0, _ev({m: 0.3 for m in fam.metrics}, {m: 0.2 for m in fam.metrics}))
