@@ -9,12 +9,12 @@ say so at start-up and name ``--threads`` / ``OMP_NUM_THREADS=1``.
 from __future__ import annotations
 
 import os
+import sys
 from typing import Callable, Optional
 
 import torch
 
 from ..utils.dist import launched_by_torchrun
-import sys
 
 
 def add_launch_arguments(parser) -> None:
