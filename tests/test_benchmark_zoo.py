@@ -153,3 +153,21 @@ def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, docs):
     detr, pn2 = text.split("### " + fam.title)[1], text.split("### " + fam.title)[0]
     assert "--families 3detr --seeds 0 --jobs 1 --train-threads 2`" in detr and "trained with `--jobs 1" in detr
     assert "--train-threads" not in pn2 and "one torch thread, two runs at a time" in pn2
+
+
+def test_a_run_trains_with_its_familys_threads_unless_told_otherwise(tmp_path, monkeypatch):
+    import argparse
+
+    threads = []
+    monkeypatch.setattr(zoo, "train", lambda row, seed, work, n, env: threads.append((row.name, n, bool(env))))
+    monkeypatch.setattr(zoo, "finished", lambda work, row: False)
+    parser = argparse.ArgumentParser()
+    zoo.add_arguments(parser)
+    for argv, want in (([], 2), (["--train-threads", "1"], 1)):
+        threads.clear()
+        args = parser.parse_args(["--families", "3detr", "--rows", "full", "--seeds", "0",
+                                  "--work-root", str(tmp_path), *argv])
+        args.no_write = True
+        assert zoo.run(args) == {"3detr/full/s0": "not finished"}
+        assert threads == [("full", want, True)]
+    assert zoo.FAMILIES["minkunet"].train_threads == 1

@@ -1,13 +1,13 @@
 """Model-zoo results: train every row of a family for each seed, evaluate val and test, tabulate.
 
     python tools/benchmark.py zoo [--families minkunet,sim2d] [--rows none,gha] [--seeds 0,1] [--jobs 2]
-                                  [--train-threads 1] [--work-root work_dirs/zoo] [--collect] [--no-write]
+                                  [--train-threads N] [--work-root work_dirs/zoo] [--collect] [--no-write]
 
 A run is one (family, row, seed): ``tools/train.py CONFIG --work-dir WORK_ROOT/<row id>_s<seed>
 --cfg-options seed=<seed> <row overrides> --resume`` in its own process with one torch thread (on a
 2-core machine two such jobs finish sooner than one with two threads; ``--jobs`` sets how many run at
-once, ``--train-threads`` the threads of each, and a family's ``train_env`` is added to the child's
-environment), then the final checkpoint is evaluated on the val and test splits. A run whose final checkpoint
+once, ``--train-threads`` the threads of each, by default the family's ``train_threads``, and a family's
+``train_env`` is added to the child's environment), then the final checkpoint is evaluated on the val and test splits. A run whose final checkpoint
 exists is not retrained, and ``--resume`` continues one that was interrupted. ``--collect`` only
 evaluates and tabulates what is there (a run's evaluation is kept in its ``zoo_eval.json`` and reused
 while it is newer than the checkpoint).
@@ -67,7 +67,7 @@ class Family:
     notes: str = ""                  # what was reduced against the full configs, how to read the table
     test_overrides: Tuple[str, ...] = field(default_factory=tuple)
     train_env: Dict[str, str] = field(default_factory=dict)   # added to the training child's environment
-    run_options: str = ""            # zoo options the family's runs were made with, e.g. '--jobs 1 --train-threads 2'
+    train_threads: int = 1           # torch threads of each training run; above 1 a run trains alone (--jobs 1)
 
 
 # glibc malloc keeps freed memory instead of returning it to the kernel and faulting it in again: a
@@ -151,7 +151,7 @@ FAMILIES: Dict[str, Family] = {
               "train alone on the machine with two torch threads (`--jobs 1 --train-threads 2`) and glibc's "
               "malloc told to keep freed memory (the family's `train_env`), so `train min` is shorter than a "
               "one-thread run's.",
-        train_env=_KEEP_FREED_MEMORY, run_options="--jobs 1 --train-threads 2"),
+        train_env=_KEEP_FREED_MEMORY, train_threads=2),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
         rows=[Row("t1", "configs/lidar2d/drow_t1_sim2d.py", (_CH,), "DROW, T = 1"),
@@ -421,9 +421,10 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         if img is None and os.path.exists(os.path.join(IMG, f"zoo_{name}.png")):
             img = os.path.join(IMG, f"zoo_{name}.png")
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
-        command += f" {family.run_options}" if family.run_options else ""
+        run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
+        command += f" {run_options}" if run_options else ""
         body = family.notes + "\n\n" + family_table(name, family, records)
-        how = (f"trained with `{family.run_options}`" if family.run_options else
+        how = (f"trained with `{run_options}`" if run_options else
                "one torch thread, two runs at a time on the 2-core machine, which trains 1.4-1.6x the iterations "
                "per second of one two-thread run: docs/benchmarks.md, \"Two one-thread trainings against one "
                "two-thread training\"")
@@ -467,7 +468,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--rows", default="", help="comma list of row names (default: every row)")
     parser.add_argument("--seeds", default="", help="comma list (default: the family's seeds)")
     parser.add_argument("--jobs", type=int, default=2, help="runs trained at once (one torch thread each)")
-    parser.add_argument("--train-threads", type=int, default=1, help="torch threads of each training run")
+    parser.add_argument("--train-threads", type=int, help="torch threads of each training run (default: the "
+                        "family's, one for all but 3detr's two)")
     parser.add_argument("--work-root", default="work_dirs/zoo")
     parser.add_argument("--collect", action="store_true", help="do not train: evaluate and tabulate finished runs")
     parser.add_argument("--eval-one", nargs=3, metavar=("FAMILY", "ROW", "SEED"), help=argparse.SUPPRESS)
@@ -519,7 +521,7 @@ def run(args) -> dict:
         name, fam, row, seed = item
         work = run_dir(root, row, seed)
         if not args.collect and not finished(work, row):
-            train(row, seed, work, args.train_threads, fam.train_env)
+            train(row, seed, work, args.train_threads or fam.train_threads, fam.train_env)
         if not finished(work, row):
             return item, None
         return item, _evaluate_in_child(name, row, seed, root)
