@@ -140,14 +140,18 @@ FAMILIES: Dict[str, Family] = {
         title="3DETR on SimRooms (detection)",
         rows=[Row("full", "configs/3detr/3detr_simrooms_cpu.py", label="3DETR, Full attention"),
               Row("gha", "configs/3detr/3detr_simrooms_cpu_gha.py", label="3DETR + point GHA"),
-              Row("m", "configs/3detr/3detr_m_simrooms_cpu.py", label="3DETR-m")],
+              Row("m", "configs/3detr/3detr_m_simrooms_cpu.py", label="3DETR-m"),
+              Row("m_scaled", "configs/3detr/3detr_m_simrooms_cpu_scaled_masks.py",
+                  label="3DETR-m, masks scaled to the token spacing")],
         metrics=("mAP_axis_aligned@0.25", "mAP_axis_aligned@0.5"), scale=100.0,
         notes="ScanNetDetMetric (VoteNet / 3DETR eval_det: per-class VOC AP of axis-aligned boxes, 18 classes) "
               "on SimRooms val (50 rooms) / test (100 rooms) of 10k points. Against 3detr_simrooms.py: 10k "
               "instead of 40k points per room, set abstraction to 512 points (64-128-128 channels), a 3-layer "
               "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
-              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer. The runs "
+              "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer; at this size "
+              "those radii reach 4-5x fewer tokens than at 2048 / 1024 tokens, so the scaled row doubles them "
+              "to 0.32 / 1.28 / 2.88 m (docs/benchmarks.md, \"3DETR-m: tokens within the distance masks\"). The runs "
               "train alone on the machine with two torch threads (`--jobs 1 --train-threads 2`) and glibc's "
               "malloc told to keep freed memory (the family's `train_env`), so `train min` is shorter than a "
               "one-thread run's.",
