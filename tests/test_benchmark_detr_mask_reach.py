@@ -7,6 +7,7 @@ import torch
 from _benchmark_args import load, parse
 
 mask_reach = load("detr_mask_reach")
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 def test_reach_counts_other_tokens_of_the_same_room_within_the_radius():
@@ -24,7 +25,7 @@ def test_the_cpu_3detr_m_layers_match_a_direct_count_on_the_encoder_output():
     from lidar3d.datasets.collate import collate
     from lidar3d.registry import DATASETS, MODELS, build
 
-    cfg = Config.fromfile(os.path.join(mask_reach.REPO, "configs/3detr/3detr_m_simrooms_cpu.py")).to_dict()
+    cfg = Config.fromfile(os.path.join(REPO, "configs/3detr/3detr_m_simrooms_cpu.py")).to_dict()
     sample = build(cfg["val_dataloader"]["dataset"], DATASETS)[0]
     torch.manual_seed(0)
     model = build(cfg["model"], MODELS)

@@ -15,7 +15,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from .common import REPO, markdown_table, write_section
+from .common import config_datasets, markdown_table, write_section
 
 CONFIGS = ["configs/centerpoint/centerpoint_voxelnet_sim3d_cpu.py",
            "configs/centerpoint/centerpoint_voxelnet_sim3d_jrdb_cpu.py"]
@@ -57,13 +57,8 @@ def class_rows(config: str, counts: Dict[str, List[tuple]]) -> List[dict]:
 
 
 def run(args):
-    from lidar3d.config import Config
-    from lidar3d.registry import DATASETS, build
-
     rows = []
-    for config in [c.strip() for c in args.configs.split(",") if c.strip()]:
-        cfg = Config.fromfile(config if os.path.isabs(config) else os.path.join(REPO, config)).to_dict()
-        dataset = build(cfg[f"{args.split}_dataloader"]["dataset"], DATASETS)
+    for config, _, dataset in config_datasets(args.configs, args.split):
         rows += class_rows(config, box_point_counts(dataset, args.samples))
         print(rows[-1], flush=True)
     if not args.no_write:

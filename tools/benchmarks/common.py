@@ -83,6 +83,17 @@ def machine_info() -> Dict[str, str]:
     return info
 
 
+def config_datasets(configs: str, split: str):
+    """Yield ``(path, config dict, dataset)`` for each of the comma-separated ``configs`` (relative to the
+    repository root unless absolute), with the config's ``split`` dataset built."""
+    from lidar3d.config import Config
+    from lidar3d.registry import DATASETS, build
+
+    for config in [c.strip() for c in configs.split(",") if c.strip()]:
+        cfg = Config.fromfile(config if os.path.isabs(config) else os.path.join(REPO, config)).to_dict()
+        yield config, cfg, build(cfg[f"{split}_dataloader"]["dataset"], DATASETS)
+
+
 def markdown_table(rows: List[Dict[str, object]], columns: List[str] = None) -> str:
     if not rows:
         return "(no rows)\n"

@@ -17,7 +17,7 @@ import os
 import sys
 from typing import Dict, List
 
-from .common import REPO, markdown_table, write_section
+from .common import config_datasets, markdown_table, write_section
 
 CONFIGS = ["configs/3detr/3detr_m_simrooms_cpu.py", "configs/3detr/3detr_m_simrooms_cpu_scaled_masks.py",
            "configs/3detr/3detr_m_simrooms.py"]
@@ -97,13 +97,10 @@ def summary_rows(config: str, layers: List[dict]) -> List[dict]:
 
 
 def run(args):
-    from lidar3d.config import Config
-    from lidar3d.registry import DATASETS, MODELS, build
+    from lidar3d.registry import MODELS, build
 
     rows = []
-    for config in [c.strip() for c in args.configs.split(",") if c.strip()]:
-        cfg = Config.fromfile(config if os.path.isabs(config) else os.path.join(REPO, config)).to_dict()
-        dataset = build(cfg[f"{args.split}_dataloader"]["dataset"], DATASETS)
+    for config, cfg, dataset in config_datasets(args.configs, args.split):
         model = build(cfg["model"], MODELS)
         samples = [dataset[i] for i in range(min(args.rooms, len(dataset)))]
         rows += summary_rows(config, mask_reach(model, samples))
