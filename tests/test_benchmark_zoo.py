@@ -151,7 +151,9 @@ def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, docs):
     zoo.write_results({}, records, str(tmp_path / "runs"))
     text = (docs / "model_zoo.md").read_text()
     detr, pn2 = text.split("### " + fam.title)[1], text.split("### " + fam.title)[0]
-    assert "--families 3detr --seeds 0 --jobs 1 --train-threads 2`" in detr and "trained with `--jobs 1" in detr
+    assert "--families 3detr --seeds 0 --jobs 1 --train-threads 2`" in detr
+    assert "(2 torch threads, each run alone on the machine (`--jobs 1 --train-threads 2`), in the environment " \
+           "`MALLOC_MMAP_THRESHOLD_=" in detr
     assert "--train-threads" not in pn2 and "one torch thread, two runs at a time" in pn2
 
 

@@ -151,10 +151,7 @@ FAMILIES: Dict[str, Family] = {
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
               "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer; at this size "
               "those radii reach 4-5x fewer tokens than at 2048 / 1024 tokens, so the scaled row doubles them "
-              "to 0.32 / 1.28 / 2.88 m (docs/benchmarks.md, \"3DETR-m: tokens within the distance masks\"). The runs "
-              "train alone on the machine with two torch threads (`--jobs 1 --train-threads 2`) and glibc's "
-              "malloc told to keep freed memory (the family's `train_env`), so `train min` is shorter than a "
-              "one-thread run's.",
+              "to 0.32 / 1.28 / 2.88 m (docs/benchmarks.md, \"3DETR-m: tokens within the distance masks\").",
         train_env=_KEEP_FREED_MEMORY, train_threads=2),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
@@ -428,7 +425,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
         body = family.notes + "\n\n" + family_table(name, family, records)
-        how = (f"trained with `{run_options}`" if run_options else
+        env = " ".join(f"{k}={v}" for k, v in family.train_env.items())
+        how = (f"{family.train_threads} torch threads, each run alone on the machine (`{run_options}`)"
+               + (f", in the environment `{env}`" if env else "") if run_options else
                "one torch thread, two runs at a time on the 2-core machine, which trains 1.4-1.6x the iterations "
                "per second of one two-thread run: docs/benchmarks.md, \"Two one-thread trainings against one "
                "two-thread training\"")
