@@ -425,12 +425,14 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
         body = family.notes + "\n\n" + family_table(name, family, records)
-        env = " ".join(f"{k}={v}" for k, v in family.train_env.items())
-        how = (f"{family.train_threads} torch threads, each run alone on the machine (`{run_options}`)"
-               + (f", in the environment `{env}`" if env else "") if run_options else
-               "one torch thread, two runs at a time on the 2-core machine, which trains 1.4-1.6x the iterations "
-               "per second of one two-thread run: docs/benchmarks.md, \"Two one-thread trainings against one "
-               "two-thread training\"")
+        if run_options:
+            how = f"{family.train_threads} torch threads, each run alone on the machine (`{run_options}`)"
+        else:
+            how = ("one torch thread, two runs at a time on the 2-core machine, which trains 1.4-1.6x the "
+                   "iterations per second of one two-thread run: docs/benchmarks.md, \"Two one-thread trainings "
+                   "against one two-thread training\"")
+        if family.train_env:
+            how += ", in the environment `" + " ".join(f"{k}={v}" for k, v in family.train_env.items()) + "`"
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
                 f"iterations' own time per run, the median logged time per iteration times the iterations, so " \
