@@ -74,7 +74,7 @@ def test_results_section_keeps_every_family_with_records(tmp_path, docs):
     for fam_name in ("minkunet", "pointnet2"):
         fam = zoo.FAMILIES[fam_name]
         records += zoo.records_for(fam_name, fam, fam.rows[0], 0, _ev({"mIoU": 0.8, "acc": 0.9}, {"mIoU": 0.7, "acc": 0.9}))
-    zoo.write_results({"minkunet": zoo.FAMILIES["minkunet"]}, records, str(tmp_path / "runs"))
+    zoo.write_results({"minkunet": zoo.FAMILIES["minkunet"]}, records, {})
     text = (docs / "model_zoo.md").read_text()
     assert "old table" not in text and "## After\n\nkept" in text
     assert "### " + zoo.FAMILIES["minkunet"].title in text
@@ -148,7 +148,7 @@ def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, docs):
     records = zoo.records_for("3detr", fam, fam.rows[0], 0, _ev({m: 0.3 for m in fam.metrics}, {m: 0.2 for m in fam.metrics}))
     records += zoo.records_for("pointnet2", zoo.FAMILIES["pointnet2"], zoo.FAMILIES["pointnet2"].rows[0], 0,
                                _ev({"mIoU": 0.8, "acc": 0.9}, {"mIoU": 0.7, "acc": 0.9}))
-    zoo.write_results({}, records, str(tmp_path / "runs"))
+    zoo.write_results({}, records, {})
     text = (docs / "model_zoo.md").read_text()
     detr, pn2 = text.split("### " + fam.title)[1], text.split("### " + fam.title)[0]
     assert "--families 3detr --seeds 0 --jobs 1 --train-threads 2`" in detr
@@ -173,3 +173,39 @@ def test_a_run_trains_with_its_familys_threads_unless_told_otherwise(tmp_path, m
         assert zoo.run(args) == {"3detr/full/s0": "not finished"}
         assert threads == [("full", want, True)]
     assert zoo.FAMILIES["minkunet"].train_threads == 1
+
+
+def test_a_curve_keeps_the_relogged_iteration_and_drops_non_finite_values():
+    log = [dict(mode="train", iter=25, loss=2.0), dict(mode="train", iter=50, loss=1.0),
+           dict(mode="val", iter=50, mIoU=0.123456), dict(mode="train", iter=50, loss=0.5),   # resumed at 25
+           dict(mode="train", iter=75, loss=float("nan")), dict(mode="val", iter=75, mIoU=0.5, acc=0.9)]
+    curve = zoo.curve_of(log, "mIoU")
+    assert curve == dict(train=[[25, 2.0], [50, 0.5]], val=[[50, 0.1235], [75, 0.5]])
+    assert zoo.curve_of(log, "acc")["val"] == [[75, 0.9]]
+
+
+def test_curves_are_stored_one_run_per_line(tmp_path, monkeypatch):
+    monkeypatch.setattr(zoo, "CURVES", str(tmp_path / "results" / "zoo_curves.json"))
+    assert zoo._load_curves() == {}
+    curves = {zoo.run_key("minkunet", "none", 1): dict(train=[[25, 1.0]], val=[]),
+              zoo.run_key("minkunet", "gha", 0): dict(train=[[25, 2.0]], val=[[25, 0.5]])}
+    zoo._save_curves(curves)
+    assert zoo._load_curves() == curves
+    lines = (tmp_path / "results" / "zoo_curves.json").read_text().splitlines()
+    assert len(lines) == 4 and lines[1].startswith('"minkunet/gha/s0": ') and lines[2].startswith('"minkunet/none/s1"')
+
+
+def test_the_plot_is_drawn_from_stored_curves_and_never_loses_a_run(docs):
+    fam = zoo.FAMILIES["minkunet"]
+    curve = dict(train=[[25, 1.0], [50, 0.5]], val=[[50, 0.6]])
+    curves = {zoo.run_key("minkunet", "none", 0): curve, zoo.run_key("minkunet", "gha", 0): curve}
+    png = docs / "img" / "zoo_minkunet.png"
+    assert zoo.plot_curves("minkunet", fam, curves, [("none", 0), ("gha", 0)]) == str(png)
+    drawn = png.read_bytes()
+    assert drawn.startswith(b"\x89PNG")
+    png.write_bytes(b"earlier plot")
+    assert zoo.plot_curves("minkunet", fam, curves, [("none", 0), ("gha", 0), ("none", 1)]) is None
+    assert png.read_bytes() == b"earlier plot", "a run without a stored curve keeps the earlier plot"
+    png.unlink()
+    assert zoo.plot_curves("minkunet", fam, curves, [("none", 0), ("none", 1)]) == str(png), \
+        "without an earlier plot, the runs that have curves are drawn"

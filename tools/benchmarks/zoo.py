@@ -14,9 +14,11 @@ while it is newer than the checkpoint).
 
 Every evaluated run rewrites its records in ``docs/results/zoo.json`` (one record per run, split and
 metric: config, overrides, seed, split, metric, value, iterations, wall seconds, parameters, commit),
-then each family's table is written where it belongs (``docs/model_zoo.md`` "Results", or
-``docs/benchmarks.md``) and its learning curves (training loss and validation metric against
-iteration) to ``docs/img/zoo_<family>.png``. Wall seconds are the training iterations' own time from
+and its learning curve (training loss and validation metric against iteration, from ``log.jsonl``) in
+``docs/results/zoo_curves.json``, so the plots outlive the work directories; then each family's table is
+written where it belongs (``docs/model_zoo.md`` "Results", or ``docs/benchmarks.md``) and its curves are
+drawn to ``docs/img/zoo_<family>.png`` (kept as it is while a run with records has no stored curve, so a
+plot never silently loses rows). Wall seconds are the training iterations' own time from
 ``log.jsonl`` (``train_seconds``: validation excluded, robust to pauses), so they do not depend on who
 launched the run.
 """
@@ -40,6 +42,7 @@ from benchmarks.common import REPO, machine_info
 from lidar3d.utils import strict_json
 
 RESULTS = os.path.join(REPO, "docs", "results", "zoo.json")
+CURVES = os.path.join(REPO, "docs", "results", "zoo_curves.json")
 IMG = os.path.join(REPO, "docs", "img")
 
 
@@ -296,20 +299,54 @@ def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict,
     return out
 
 
+def run_key(family_name: str, row_name: str, seed: int) -> str:
+    return f"{family_name}/{row_name}/s{seed}"
+
+
+def curve_of(log: List[dict], metric: str) -> dict:
+    """A run's learning curve from its ``log.jsonl`` records: ``train`` [iteration, training loss] per
+    logged interval and ``val`` [iteration, ``metric``] per validation, in iteration order (after a
+    resume the re-logged iteration wins), values to 4 significant digits."""
+    def series(mode, key):
+        by_iter = {r["iter"]: r[key] for r in log if r.get("mode") == mode and isinstance(r.get(key), (int, float))
+                   and math.isfinite(r[key])}
+        return [[i, float(f"{v:.4g}")] for i, v in sorted(by_iter.items())]
+
+    return dict(train=series("train", "loss"), val=series("val", metric))
+
+
+def _load_json(path: str, key: str, empty):
+    if not os.path.exists(path):
+        return empty
+    with open(path) as f:
+        return json.load(f)[key]
+
+
+def _write_atomic(path: str, text: str) -> None:
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _load_curves() -> Dict[str, dict]:
+    return _load_json(CURVES, "curves", {})
+
+
+def _save_curves(curves: Dict[str, dict]) -> None:
+    """One run per line, so a rerun changes one line of the file."""
+    lines = [f"{json.dumps(k)}: {strict_json.dumps(v)}" for k, v in sorted(curves.items())]
+    _write_atomic(CURVES, '{"curves": {\n' + ",\n".join(lines) + "\n}}\n")
+
+
 def _load_records() -> List[dict]:
-    if not os.path.exists(RESULTS):
-        return []
-    with open(RESULTS) as f:
-        return json.load(f)["records"]
+    return _load_json(RESULTS, "records", [])
 
 
 def _save_records(records: List[dict]) -> None:
-    os.makedirs(os.path.dirname(RESULTS), exist_ok=True)
     records = sorted(records, key=lambda r: (r["family"], r["row"], r["seed"], r["split"], r["metric"]))
-    tmp = RESULTS + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(strict_json.dumps(dict(records=records), indent=0) + "\n")
-    os.replace(tmp, RESULTS)
+    _write_atomic(RESULTS, strict_json.dumps(dict(records=records), indent=0) + "\n")
 
 
 def _mean_std(values: Sequence[float]) -> str:
@@ -369,27 +406,35 @@ def per_class_table(name: str, family: Family, records: List[dict], split: str =
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(name: str, family: Family, root: str, seeds: Sequence[int]) -> Optional[str]:
-    """Training loss and validation headline metric against iteration, one colour per row."""
+def plot_curves(name: str, family: Family, curves: Dict[str, dict], runs: Sequence[Tuple[str, int]]) -> Optional[str]:
+    """Training loss and validation headline metric against iteration of ``runs`` ((row name, seed)
+    pairs), one colour per row, from the stored ``curves``. Returns the PNG's path, or None without
+    drawing when a run has no stored curve and the family's PNG exists (it is kept, with a warning)."""
+    path = os.path.join(IMG, f"zoo_{name}.png")
+    lacking = [run_key(name, r, s) for r, s in runs if run_key(name, r, s) not in curves]
+    if lacking and os.path.exists(path):
+        print(f"zoo: {path} kept as it is: no stored curve for {', '.join(lacking)}", file=sys.stderr)
+        return None
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    seeds = sorted({s for _, s in runs})
     fig, (ax_loss, ax_val) = plt.subplots(1, 2, figsize=(10, 4))
     drawn = False
     for i, row in enumerate(family.rows):
-        for s in seeds:
-            log = _read_log(run_dir(root, row, s))
-            train = [r for r in log if r.get("mode") == "train" and isinstance(r.get("loss"), (int, float))]
-            val = [r for r in log if r.get("mode") == "val" and isinstance(r.get(family.metrics[0]), (int, float))]
-            if not train:
+        labelled = False
+        for s in sorted(s for r, s in runs if r == row.name):
+            curve = curves.get(run_key(name, row.name, s))
+            if not curve or not curve["train"]:
                 continue
             drawn = True
-            label = (row.label or row.name) if s == seeds[0] else None
-            ax_loss.plot([r["iter"] for r in train], [r["loss"] for r in train], color=f"C{i}", alpha=0.7, lw=1,
-                         label=label)
-            ax_val.plot([r["iter"] for r in val], [r[family.metrics[0]] * family.scale for r in val], "o-",
-                        color=f"C{i}", ms=3, lw=1, label=label)
+            label = None if labelled else (row.label or row.name)
+            labelled = True
+            ax_loss.plot(*zip(*curve["train"]), color=f"C{i}", alpha=0.7, lw=1, label=label)
+            if curve["val"]:
+                ax_val.plot([it for it, _ in curve["val"]], [v * family.scale for _, v in curve["val"]], "o-",
+                            color=f"C{i}", ms=3, lw=1, label=label)
     if not drawn:
         plt.close(fig)
         return None
@@ -402,14 +447,14 @@ def plot_curves(name: str, family: Family, root: str, seeds: Sequence[int]) -> O
     fig.suptitle(family.title + f" (seeds {', '.join(map(str, seeds))})", fontsize=9)
     fig.tight_layout()
     os.makedirs(IMG, exist_ok=True)
-    path = os.path.join(IMG, f"zoo_{name}.png")
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
 
 
-def write_results(families: Dict[str, Family], records: List[dict], root: str) -> None:
-    """Tables and curves: ``families`` (those just run) and, in docs/model_zoo.md, every family with records."""
+def write_results(families: Dict[str, Family], records: List[dict], curves: Dict[str, dict]) -> None:
+    """Tables and curves: ``families`` (those just run) and, in docs/model_zoo.md, every family with records;
+    ``curves`` are the stored learning curves by ``run_key``."""
     from benchmarks.common import write_section
 
     zoo_md = os.path.join(REPO, "docs", "model_zoo.md")
@@ -418,7 +463,8 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         if not any(r["family"] == name for r in records) or (family.doc == "benchmarks" and name not in families):
             continue
         seeds = sorted({r["seed"] for r in records if r["family"] == name})
-        img = plot_curves(name, family, root, seeds) if name in families else None
+        runs = sorted({(r["row"], r["seed"]) for r in records if r["family"] == name})
+        img = plot_curves(name, family, curves, runs) if name in families else None
         if img is None and os.path.exists(os.path.join(IMG, f"zoo_{name}.png")):
             img = os.path.join(IMG, f"zoo_{name}.png")
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
@@ -459,8 +505,9 @@ def write_results(families: Dict[str, Family], records: List[dict], root: str) -
         results = ("## Results\n\n" f"Tables collected on {info['cpu']}, {info['cores']} cores, torch {info['torch']}, "
                    f"{time.strftime('%Y-%m-%d')} (runs of earlier days may have trained on another 2-core machine, "
                    "which moves `train min`); the commit of each run is in its record of the machine-readable "
-                   "`docs/results/zoo.json`. `python tools/benchmark.py zoo --families F [--rows R] [--seeds S]` "
-                   "trains (or resumes) and evaluates any row and rewrites its records; `--collect` only "
+                   "`docs/results/zoo.json`, the learning curves of the runs collected with their logs in "
+                   "`docs/results/zoo_curves.json`. `python tools/benchmark.py zoo --families F [--rows R] "
+                   "[--seeds S]` trains (or resumes) and evaluates any row and rewrites its records; `--collect` only "
                    "evaluates finished runs.\n\n" + "\n".join(zoo_sections))
         pattern = re.compile(r"^## Results\n.*?(?=^## |\Z)", re.S | re.M)
         text = pattern.sub(lambda m: results, text) if pattern.search(text) else text.rstrip() + "\n\n" + results
@@ -533,7 +580,7 @@ def run(args) -> dict:
 
     with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
         done = list(pool.map(one, todo))
-    records = _load_records()
+    records, curves = _load_records(), _load_curves()
     for (name, fam, row, seed), ev in done:
         if ev is None:
             continue
@@ -544,9 +591,11 @@ def run(args) -> dict:
         log = _read_log(work)
         if log:                                  # the log, not a cached zoo_eval.json, gives the time
             ev = dict(ev, wall_seconds=train_seconds(log))
+            curves[run_key(name, row.name, seed)] = curve_of(log, fam.metrics[0])
         records += records_for(name, fam, row, seed, ev, train_commit(work, known),
                                val_gain_last_fifth(log, fam.metrics[0]))
     if not args.no_write:
         _save_records(records)
-        write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, root)
+        _save_curves(curves)
+        write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, curves)
     return {f"{n}/{row.name}/s{s}": (ev or {}).get("test", "not finished") for (n, _, row, s), ev in done}
