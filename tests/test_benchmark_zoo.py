@@ -209,3 +209,21 @@ def test_the_plot_is_drawn_from_stored_curves_and_never_loses_a_run(docs):
     png.unlink()
     assert zoo.plot_curves("minkunet", fam, curves, [("none", 0), ("none", 1)]) == str(png), \
         "without an earlier plot, the runs that have curves are drawn"
+
+
+def test_rows_with_a_figure_are_drawn_apart_and_both_plots_are_shown(docs):
+    fam = zoo.FAMILIES["minkunet"]
+    ev = _ev({"mIoU": 0.8, "acc": 0.9}, {"mIoU": 0.7, "acc": 0.9})
+    records = zoo.records_for("minkunet", fam, fam.rows[0], 0, ev)
+    five = next(r for r in fam.rows if r.name == "5cm")
+    records += zoo.records_for("minkunet", fam, five, 0, ev)
+    (docs / "img").mkdir()
+    main = docs / "img" / "zoo_minkunet.png"
+    main.write_bytes(b"earlier plot")
+    curves = {zoo.run_key("minkunet", "5cm", 0): dict(train=[[25, 1.0], [50, 0.5]], val=[[50, 0.6]])}
+    zoo.write_results({"minkunet": fam}, records, curves)
+    assert main.read_bytes() == b"earlier plot", "the 10 cm run has no stored curve"
+    apart = docs / "img" / f"zoo_minkunet_{five.figure}.png"
+    assert five.figure and apart.read_bytes().startswith(b"\x89PNG")
+    text = (docs / "model_zoo.md").read_text()
+    assert "](img/zoo_minkunet.png)" in text and f"](img/zoo_minkunet_{five.figure}.png)" in text

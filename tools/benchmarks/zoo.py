@@ -17,8 +17,9 @@ metric: config, overrides, seed, split, metric, value, iterations, wall seconds,
 and its learning curve (training loss and validation metric against iteration, from ``log.jsonl``) in
 ``docs/results/zoo_curves.json``, so the plots outlive the work directories; then each family's table is
 written where it belongs (``docs/model_zoo.md`` "Results", or ``docs/benchmarks.md``) and its curves are
-drawn to ``docs/img/zoo_<family>.png`` (kept as it is while a run with records has no stored curve, so a
-plot never silently loses rows). Wall seconds are the training iterations' own time from
+drawn to ``docs/img/zoo_<family>.png`` (rows with a ``figure`` to ``zoo_<family>_<figure>.png``; a plot
+is kept as it is while one of its runs with records has no stored curve, so it never silently loses
+rows). Wall seconds are the training iterations' own time from
 ``log.jsonl`` (``train_seconds``: validation excluded, robust to pauses), so they do not depend on who
 launched the run.
 """
@@ -52,6 +53,7 @@ class Row:
     config: str                     # path from the repository root
     overrides: Tuple[str, ...] = ()
     label: str = ""                 # what the table calls it
+    figure: str = ""                # rows sharing one are drawn together in docs/img/zoo_<family>[_<figure>].png
 
     @property
     def id(self) -> str:
@@ -88,9 +90,12 @@ FAMILIES: Dict[str, Family] = {
               Row("local", f"{_MK}_local.py", label="+ Local"),
               Row("gha", f"{_MK}_gha.py", label="+ GHA"),
               Row("bigbird", f"{_MK}_bigbird.py", label="+ BigBird"),
-              Row("5cm", "configs/minkunet/minkunet14_simrooms_5cm_cpu.py", label="MinkUNet14 at 5 cm, no attention"),
-              Row("none_2x", f"{_MK}.py", ("train_cfg.max_iters=3000",), "MinkUNet14, no attention, 3000 iterations"),
-              Row("gha_2x", f"{_MK}_gha.py", ("train_cfg.max_iters=3000",), "+ GHA, 3000 iterations")],
+              Row("5cm", "configs/minkunet/minkunet14_simrooms_5cm_cpu.py", label="MinkUNet14 at 5 cm, no attention",
+                  figure="5cm_3000it"),
+              Row("none_2x", f"{_MK}.py", ("train_cfg.max_iters=3000",), "MinkUNet14, no attention, 3000 iterations",
+                  figure="5cm_3000it"),
+              Row("gha_2x", f"{_MK}_gha.py", ("train_cfg.max_iters=3000",), "+ GHA, 3000 iterations",
+                  figure="5cm_3000it")],
         metrics=("mIoU", "acc"), scale=100.0, per_class_prefix="IoU/",
         notes="MinkUNet14 with about a quarter of the default widths (planes 16-32-64-128 | 128-64-48-48, "
               "16-channel stem), 10 cm voxels (the 5 cm row: the thesis resolution), batch 4, 1500 "
@@ -406,11 +411,17 @@ def per_class_table(name: str, family: Family, records: List[dict], split: str =
     return "\n".join(lines) + "\n"
 
 
-def plot_curves(name: str, family: Family, curves: Dict[str, dict], runs: Sequence[Tuple[str, int]]) -> Optional[str]:
+def figure_path(name: str, figure: str = "") -> str:
+    return os.path.join(IMG, f"zoo_{name}{'_' + figure if figure else ''}.png")
+
+
+def plot_curves(name: str, family: Family, curves: Dict[str, dict], runs: Sequence[Tuple[str, int]],
+                figure: str = "") -> Optional[str]:
     """Training loss and validation headline metric against iteration of ``runs`` ((row name, seed)
-    pairs), one colour per row, from the stored ``curves``. Returns the PNG's path, or None without
-    drawing when a run has no stored curve and the family's PNG exists (it is kept, with a warning)."""
-    path = os.path.join(IMG, f"zoo_{name}.png")
+    pairs), one colour per row, from the stored ``curves``, to ``figure_path(name, figure)``. Returns
+    the PNG's path, or None without drawing when a run has no stored curve and the PNG exists (it is
+    kept, with a warning)."""
+    path = figure_path(name, figure)
     lacking = [run_key(name, r, s) for r, s in runs if run_key(name, r, s) not in curves]
     if lacking and os.path.exists(path):
         print(f"zoo: {path} kept as it is: no stored curve for {', '.join(lacking)}", file=sys.stderr)
@@ -464,9 +475,14 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
             continue
         seeds = sorted({r["seed"] for r in records if r["family"] == name})
         runs = sorted({(r["row"], r["seed"]) for r in records if r["family"] == name})
-        img = plot_curves(name, family, curves, runs) if name in families else None
-        if img is None and os.path.exists(os.path.join(IMG, f"zoo_{name}.png")):
-            img = os.path.join(IMG, f"zoo_{name}.png")
+        imgs = []
+        for figure in dict.fromkeys(row.figure for row in family.rows):
+            in_figure = {row.name for row in family.rows if row.figure == figure}
+            mine = [(r, s) for r, s in runs if r in in_figure]
+            img = plot_curves(name, family, curves, mine, figure) if mine and name in families else None
+            if img is None and os.path.exists(figure_path(name, figure)):
+                img = figure_path(name, figure)
+            imgs += [img] if img else []
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
@@ -489,7 +505,7 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
         if family.per_class_prefix:
             body += f"\nPer-class {family.per_class_prefix.rstrip('/')} on test (mean over seeds):\n\n" + \
                     per_class_table(name, family, records)
-        if img:
+        for img in imgs:
             body += f"\n![{name} learning curves](img/{os.path.basename(img)})\n"
         if family.doc == "benchmarks":
             write_section(family.title, body, command)
