@@ -107,6 +107,16 @@ def markdown_table(rows: List[Dict[str, object]], columns: List[str] = None) -> 
     return "\n".join(lines) + "\n"
 
 
+def write_text_atomic(path: str, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and ``os.replace``: an interrupted write
+    leaves the old file whole."""
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
 def write_section(title: str, body: str, command: str) -> None:
     """Replace (or append) the ``## title`` section of docs/benchmarks.md with ``body``.
 
@@ -130,7 +140,4 @@ def write_section(title: str, body: str, command: str) -> None:
         text = pattern.sub(lambda m: section, text)
     else:
         text = text.rstrip() + "\n\n" + section
-    tmp = BENCH_MD + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, BENCH_MD)
+    write_text_atomic(BENCH_MD, text)

@@ -38,7 +38,7 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
-from benchmarks.common import REPO, machine_info
+from benchmarks.common import REPO, machine_info, write_text_atomic
 
 from lidar3d.utils import strict_json
 
@@ -327,14 +327,6 @@ def _load_json(path: str, key: str, empty):
         return json.load(f)[key]
 
 
-def _write_atomic(path: str, text: str) -> None:
-    os.makedirs(os.path.dirname(path), exist_ok=True)
-    tmp = path + ".tmp"
-    with open(tmp, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _load_curves() -> Dict[str, dict]:
     return _load_json(CURVES, "curves", {})
 
@@ -342,7 +334,7 @@ def _load_curves() -> Dict[str, dict]:
 def _save_curves(curves: Dict[str, dict]) -> None:
     """One run per line, so a rerun changes one line of the file."""
     lines = [f"{json.dumps(k)}: {strict_json.dumps(v)}" for k, v in sorted(curves.items())]
-    _write_atomic(CURVES, '{"curves": {\n' + ",\n".join(lines) + "\n}}\n")
+    write_text_atomic(CURVES, '{"curves": {\n' + ",\n".join(lines) + "\n}}\n")
 
 
 def _load_records() -> List[dict]:
@@ -351,7 +343,7 @@ def _load_records() -> List[dict]:
 
 def _save_records(records: List[dict]) -> None:
     records = sorted(records, key=lambda r: (r["family"], r["row"], r["seed"], r["split"], r["metric"]))
-    _write_atomic(RESULTS, strict_json.dumps(dict(records=records), indent=0) + "\n")
+    write_text_atomic(RESULTS, strict_json.dumps(dict(records=records), indent=0) + "\n")
 
 
 def _mean_std(values: Sequence[float]) -> str:
@@ -527,8 +519,7 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
                    "evaluates finished runs.\n\n" + "\n".join(zoo_sections))
         pattern = re.compile(r"^## Results\n.*?(?=^## |\Z)", re.S | re.M)
         text = pattern.sub(lambda m: results, text) if pattern.search(text) else text.rstrip() + "\n\n" + results
-        with open(zoo_md, "w") as f:
-            f.write(text.rstrip() + "\n")
+        write_text_atomic(zoo_md, text.rstrip() + "\n")
 
 
 def add_arguments(parser) -> None:
