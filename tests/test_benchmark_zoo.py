@@ -227,3 +227,6 @@ def test_rows_with_a_figure_are_drawn_apart_and_both_plots_are_shown(docs):
     assert five.figure and apart.read_bytes().startswith(b"\x89PNG")
     text = (docs / "model_zoo.md").read_text()
     assert "](img/zoo_minkunet.png)" in text and f"](img/zoo_minkunet_{five.figure}.png)" in text
+    alt = text.split(f"](img/zoo_minkunet_{five.figure}.png)")[0].rsplit("![", 1)[1]
+    local = next(r for r in fam.rows if r.name == "local")
+    assert five.label in alt and local.label not in alt, "each plot's alt text names the rows it draws"

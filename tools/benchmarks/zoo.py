@@ -474,7 +474,9 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
             img = plot_curves(name, family, curves, mine, figure) if mine and name in families else None
             if img is None and os.path.exists(figure_path(name, figure)):
                 img = figure_path(name, figure)
-            imgs += [img] if img else []
+            if img:
+                shown = [row.label for row in family.rows if row.figure == figure]
+                imgs.append((img, "learning curves: " + "; ".join(shown) if figure else "learning curves"))
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
@@ -497,8 +499,8 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
         if family.per_class_prefix:
             body += f"\nPer-class {family.per_class_prefix.rstrip('/')} on test (mean over seeds):\n\n" + \
                     per_class_table(name, family, records)
-        for img in imgs:
-            body += f"\n![{name} learning curves](img/{os.path.basename(img)})\n"
+        for img, alt in imgs:
+            body += f"\n![{name} {alt}](img/{os.path.basename(img)})\n"
         if family.doc == "benchmarks":
             write_section(family.title, body, command)
         else:
