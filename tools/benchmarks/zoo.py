@@ -469,14 +469,14 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
         runs = sorted({(r["row"], r["seed"]) for r in records if r["family"] == name})
         imgs = []
         for figure in dict.fromkeys(row.figure for row in family.rows):
-            in_figure = {row.name for row in family.rows if row.figure == figure}
-            mine = [(r, s) for r, s in runs if r in in_figure]
+            members = [row for row in family.rows if row.figure == figure]
+            mine = [(r, s) for r, s in runs if r in {row.name for row in members}]
             img = plot_curves(name, family, curves, mine, figure) if mine and name in families else None
             if img is None and os.path.exists(figure_path(name, figure)):
                 img = figure_path(name, figure)
             if img:
-                shown = [row.label for row in family.rows if row.figure == figure]
-                imgs.append((img, "learning curves: " + "; ".join(shown) if figure else "learning curves"))
+                shown = "; ".join(row.label for row in members)
+                imgs.append((img, f"learning curves: {shown}" if figure else "learning curves"))
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
