@@ -140,6 +140,29 @@ def test_train_child_gets_the_threads_and_the_family_environment(tmp_path, monke
     assert seen["cmd"][-3:] == ["--cfg-options", "seed=2", "train_cfg.max_iters=3"]
     zoo.train(row, 2, str(tmp_path / "w"))
     assert seen["env"]["OMP_NUM_THREADS"] == "1" and "MALLOC_TOP_PAD_" not in seen["env"]
+    zoo.train(row, 2, str(tmp_path / "w"))
+    assert zoo.train_threads_of(str(tmp_path / "w")) == [2, 1], "each start is recorded, repeats folded"
+    assert zoo.train_threads_of(str(tmp_path / "never_trained")) == []
+
+
+def test_runs_trained_with_other_threads_are_named_under_the_table(docs):
+    fam = zoo.FAMILIES["3detr"]
+    full, m = fam.rows[0], [r for r in fam.rows if r.name == "m"][0]
+    ev = _ev({k: 0.3 for k in fam.metrics}, {k: 0.2 for k in fam.metrics})
+    records = zoo.records_for("3detr", fam, full, 0, ev)                        # no record: the family's threads
+    records += zoo.records_for("3detr", fam, full, 1, ev, threads=[2])
+    records += zoo.records_for("3detr", fam, m, 1, ev, threads=[1])
+    records += zoo.records_for("3detr", fam, m, 2, ev, threads=[2, 1])
+    assert all(r["train_threads"] == [1] for r in records if r["row"] == "m" and r["seed"] == 1)
+    assert all("train_threads" not in r for r in records if r["row"] == "full" and r["seed"] == 0)
+    assert zoo.other_thread_runs("3detr", fam, records) == \
+        "3DETR-m seed 1 with 1 torch thread; 3DETR-m seed 2 with 2, then 1 torch threads"
+    zoo.write_results({}, records, {})
+    text = (docs / "model_zoo.md").read_text()
+    assert "trained with other thread counts, so their `train min` is not comparable: 3DETR-m seed 1 with 1 " \
+           "torch thread;" in text
+    assert zoo.other_thread_runs("3detr", fam, [r for r in records if r["row"] == "full"]) == "", \
+        "runs at the family's threads, recorded or not, are not named"
 
 
 def test_a_family_trained_otherwise_says_so_in_its_command(tmp_path, docs):

@@ -236,6 +236,8 @@ def train(row: Row, seed: int, work: str, threads: int = 1, extra_env: Optional[
     if not os.path.exists(commit_file):   # a resumed run keeps the commit it started at
         with open(commit_file, "w") as f:
             f.write(_commit() + "\n")
+    with open(os.path.join(work, "zoo_train_threads.txt"), "a") as f:   # one line per start or resume
+        f.write(f"{threads}\n")
     with open(os.path.join(work, "zoo_train.out"), "a") as out:
         subprocess.run(cmd, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, check=True)
 
@@ -279,6 +281,17 @@ def train_commit(work: str, known: str = "") -> str:
     return known or _commit()
 
 
+def train_threads_of(work: str) -> List[int]:
+    """The torch threads a run trained with (recorded by ``train``), one entry per change: ``[2]`` for a run
+    trained and resumed at 2 threads, ``[2, 1]`` for one resumed at 1; empty for a run without the file."""
+    path = os.path.join(work, "zoo_train_threads.txt")
+    if not os.path.exists(path):
+        return []
+    with open(path) as f:
+        starts = [int(line) for line in f if line.strip()]
+    return [n for i, n in enumerate(starts) if i == 0 or n != starts[i - 1]]
+
+
 def val_gain_last_fifth(log: List[dict], metric: str) -> Optional[float]:
     """How much the validation ``metric`` rose over a run's last fifth, from its ``log.jsonl`` records:
     its value at the final validation minus its value at the last validation at or before 4/5 of the
@@ -292,11 +305,14 @@ def val_gain_last_fifth(log: List[dict], metric: str) -> Optional[float]:
 
 
 def records_for(family_name: str, family: Family, row: Row, seed: int, ev: dict, commit: str = "",
-                gain: Optional[float] = None) -> List[dict]:
-    """One record per split and metric; the headline val record also carries ``val_gain_last_fifth``."""
+                gain: Optional[float] = None, threads: Optional[List[int]] = None) -> List[dict]:
+    """One record per split and metric; the headline val record also carries ``val_gain_last_fifth``.
+    ``threads`` (``train_threads_of``) goes in as ``train_threads`` where known."""
     base = dict(family=family_name, row=row.name, config=row.config, overrides=list(row.overrides), seed=seed,
                 iterations=ev["iterations"], wall_seconds=round(ev["wall_seconds"], 1), params=ev["params"],
                 commit=commit or _commit())
+    if threads:
+        base["train_threads"] = list(threads)
     out = [dict(base, split=split, metric=k, value=v) for split in ("val", "test") for k, v in sorted(ev[split].items())]
     for r in out:
         if gain is not None and r["split"] == "val" and r["metric"] == family.metrics[0]:
@@ -383,6 +399,24 @@ def family_table(name: str, family: Family, records: List[dict]) -> str:
         cells += [_mean_std(gains)]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def other_thread_runs(name: str, family: Family, records: List[dict]) -> str:
+    """Prose naming the runs of ``name`` whose records say they trained with other than the family's
+    ``train_threads`` (runs without a ``train_threads`` record trained with the family's)."""
+    seen = {}
+    for r in records:
+        threads = r.get("train_threads")
+        if r["family"] == name and threads and threads != [family.train_threads]:
+            seen[(r["row"], r["seed"])] = threads
+    parts = []
+    for row in family.rows:
+        for (run_row, seed), threads in sorted(seen.items()):
+            if run_row == row.name:
+                counts = ", then ".join(map(str, threads))
+                parts.append(f"{row.label or row.name} seed {seed} with {counts} torch "
+                             f"thread{'' if threads == [1] else 's'}")
+    return "; ".join(parts)
 
 
 def per_class_table(name: str, family: Family, records: List[dict], split: str = "test") -> str:
@@ -489,6 +523,9 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
                    "against one two-thread training\"")
         if family.train_env:
             how += ", in the environment `" + " ".join(f"{k}={v}" for k, v in family.train_env.items()) + "`"
+        otherwise = other_thread_runs(name, family, records)
+        if otherwise:
+            how += "; trained with other thread counts, so their `train min` is not comparable: " + otherwise
         body += f"\nValues in {'%' if family.scale == 100 else 'units of the metric'}, mean ± sample standard " \
                 f"deviation over the seeds; the final checkpoint of each run; `train min`: the training " \
                 f"iterations' own time per run, the median logged time per iteration times the iterations, so " \
@@ -595,6 +632,7 @@ def run(args) -> dict:
             continue
         mine = lambda r: r["family"] == name and r["row"] == row.name and r["seed"] == seed  # noqa: E731
         known = next((r["commit"] for r in records if mine(r) and r.get("commit")), "")
+        known_threads = next((r["train_threads"] for r in records if mine(r) and r.get("train_threads")), None)
         records = [r for r in records if not mine(r)]
         work = run_dir(root, row, seed)
         log = _read_log(work)
@@ -602,7 +640,7 @@ def run(args) -> dict:
             ev = dict(ev, wall_seconds=train_seconds(log))
             curves[run_key(name, row.name, seed)] = curve_of(log, fam.metrics[0])
         records += records_for(name, fam, row, seed, ev, train_commit(work, known),
-                               val_gain_last_fifth(log, fam.metrics[0]))
+                               val_gain_last_fifth(log, fam.metrics[0]), train_threads_of(work) or known_threads)
     if not args.no_write:
         _save_records(records)
         _save_curves(curves)
