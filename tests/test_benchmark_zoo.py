@@ -253,3 +253,5 @@ def test_rows_with_a_figure_are_drawn_apart_and_both_plots_are_shown(docs):
     alt = text.split(f"](img/zoo_minkunet_{five.figure}.png)")[0].rsplit("![", 1)[1]
     local = next(r for r in fam.rows if r.name == "local")
     assert five.label in alt and local.label not in alt, "each plot's alt text names the rows it draws"
+    alt = text.split("](img/zoo_minkunet.png)")[0].rsplit("![", 1)[1]
+    assert local.label in alt and five.label not in alt

@@ -125,7 +125,7 @@ FAMILIES: Dict[str, Family] = {
         rows=[Row("none", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu.py", label="CenterPoint"),
               Row("gha", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_gha.py", label="CenterPoint + GHA"),
               Row("stride4", "configs/centerpoint/centerpoint_voxelnet_sim3d_cpu_stride4.py",
-                  label="CenterPoint, BEV stride 4")],
+                  label="CenterPoint, BEV stride 4", figure="stride4")],
         metrics=("AP_car@0.7", "AP_car@0.5", "AP_pedestrian@0.5", "AP_cyclist@0.5", "mAP_bev@0.5"), scale=100.0,
         notes="BEV AP (BoxAP, VOC rule) on Sim3DLidar nuScenes-like val (100 frames) / test (200 frames) within "
               "25.6 m. Against centerpoint_voxelnet_sim3d.py: +-25.6 m x [-3, 1] m (0.1 x 0.1 x 0.2 m voxels, BEV "
@@ -502,7 +502,8 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
         seeds = sorted({r["seed"] for r in records if r["family"] == name})
         runs = sorted({(r["row"], r["seed"]) for r in records if r["family"] == name})
         imgs = []
-        for figure in dict.fromkeys(row.figure for row in family.rows):
+        figures = list(dict.fromkeys(row.figure for row in family.rows))
+        for figure in figures:
             members = [row for row in family.rows if row.figure == figure]
             mine = [(r, s) for r, s in runs if r in {row.name for row in members}]
             img = plot_curves(name, family, curves, mine, figure) if mine and name in families else None
@@ -510,7 +511,7 @@ def write_results(families: Dict[str, Family], records: List[dict], curves: Dict
                 img = figure_path(name, figure)
             if img:
                 shown = "; ".join(row.label for row in members)
-                imgs.append((img, f"learning curves: {shown}" if figure else "learning curves"))
+                imgs.append((img, f"learning curves: {shown}" if len(figures) > 1 else "learning curves"))
         command = f"python tools/benchmark.py zoo --families {name} --seeds {','.join(map(str, seeds))}"
         run_options = f"--jobs 1 --train-threads {family.train_threads}" if family.train_threads > 1 else ""
         command += f" {run_options}" if run_options else ""
