@@ -13,7 +13,8 @@ evaluates and tabulates what is there (a run's evaluation is kept in its ``zoo_e
 while it is newer than the checkpoint).
 
 Every evaluated run rewrites its records in ``docs/results/zoo.json`` (one record per run, split and
-metric: config, overrides, seed, split, metric, value, iterations, wall seconds, parameters, commit),
+metric: config, overrides, seed, split, metric, value, iterations, wall seconds, parameters, commit, and
+``train_threads``, the torch threads of each start, for runs trained since they were recorded),
 and its learning curve (training loss and validation metric against iteration, from ``log.jsonl``) in
 ``docs/results/zoo_curves.json``, so the plots outlive the work directories; then each family's table is
 written where it belongs (``docs/model_zoo.md`` "Results", or ``docs/benchmarks.md``) and its curves are
