@@ -405,19 +405,16 @@ def family_table(name: str, family: Family, records: List[dict]) -> str:
 def other_thread_runs(name: str, family: Family, records: List[dict]) -> str:
     """Prose naming the runs of ``name`` whose records say they trained with other than the family's
     ``train_threads`` (runs without a ``train_threads`` record trained with the family's)."""
+    order = {row.name: i for i, row in enumerate(family.rows)}
+    labels = {row.name: row.label or row.name for row in family.rows}
     seen = {}
     for r in records:
         threads = r.get("train_threads")
-        if r["family"] == name and threads and threads != [family.train_threads]:
+        if r["family"] == name and r["row"] in order and threads and threads != [family.train_threads]:
             seen[(r["row"], r["seed"])] = threads
-    parts = []
-    for row in family.rows:
-        for (run_row, seed), threads in sorted(seen.items()):
-            if run_row == row.name:
-                counts = ", then ".join(map(str, threads))
-                parts.append(f"{row.label or row.name} seed {seed} with {counts} torch "
-                             f"thread{'' if threads == [1] else 's'}")
-    return "; ".join(parts)
+    return "; ".join(f"{labels[row]} seed {seed} with {', then '.join(map(str, threads))} torch "
+                     f"thread{'' if threads == [1] else 's'}"
+                     for (row, seed), threads in sorted(seen.items(), key=lambda kv: (order[kv[0][0]], kv[0][1])))
 
 
 def per_class_table(name: str, family: Family, records: List[dict], split: str = "test") -> str:
