@@ -96,6 +96,25 @@ class KillAtIter(Hook):
 
 
 @HOOKS.register(force=True)
+class SignalAtIter(Hook):
+    """Send ``signame`` right after iteration ``at_iter`` (``group``: to the whole process group, workers too,
+    as Ctrl-C in a terminal does), ``times`` times in a row."""
+
+    priority = 55
+
+    def __init__(self, at_iter, signame="SIGTERM", group=False, times=1):
+        self.at_iter, self.sig, self.group, self.times = at_iter, getattr(signal, signame), group, times
+
+    def after_train_iter(self, runner, batch_idx, batch, outputs):
+        if runner.iter == self.at_iter:
+            for _ in range(self.times):
+                if self.group:
+                    os.killpg(os.getpgid(0), self.sig)
+                else:
+                    os.kill(os.getpid(), self.sig)
+
+
+@HOOKS.register(force=True)
 class DumpWeights(Hook):
     """At the end, every rank writes its model weights to ``out_dir/rank{R}.pt``."""
 

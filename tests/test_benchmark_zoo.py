@@ -198,6 +198,33 @@ def test_a_run_trains_with_its_familys_threads_unless_told_otherwise(tmp_path, m
     assert zoo.FAMILIES["minkunet"].train_threads == 1
 
 
+@pytest.mark.parametrize("code,stops", [(130, True), (143, True), (1, False)])
+def test_a_training_stopped_by_a_signal_ends_the_command_and_starts_no_further_run(tmp_path, monkeypatch, code, stops):
+    import argparse
+    import subprocess
+
+    started = []
+
+    def train(row, seed, work, n, env):
+        started.append(seed)
+        raise subprocess.CalledProcessError(code, ["train.py"])
+
+    monkeypatch.setattr(zoo, "train", train)
+    monkeypatch.setattr(zoo, "finished", lambda work, row: False)
+    parser = argparse.ArgumentParser()
+    zoo.add_arguments(parser)
+    args = parser.parse_args(["--families", "3detr", "--rows", "full", "--seeds", "0,1", "--jobs", "1",
+                              "--work-root", str(tmp_path)])
+    args.no_write = True
+    if stops:   # tools/train.py saved latest.pth and exited 128 + signal number
+        with pytest.raises(SystemExit, match="same command resumes"):
+            zoo.run(args)
+        assert started == [0], "the second seed must not start after a stop"
+    else:       # a failed training is an error, not a stop
+        with pytest.raises(subprocess.CalledProcessError):
+            zoo.run(args)
+
+
 def test_a_curve_keeps_the_relogged_iteration_and_drops_non_finite_values():
     log = [dict(mode="train", iter=25, loss=2.0), dict(mode="train", iter=50, loss=1.0),
            dict(mode="val", iter=50, mIoU=0.123456), dict(mode="train", iter=50, loss=0.5),   # resumed at 25

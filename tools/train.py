@@ -7,6 +7,8 @@
 
 ``--resume`` alone continues from ``WORK_DIR/latest.pth`` (starting fresh if there is none);
 ``--resume PATH`` from that checkpoint. ``--load-from`` loads model weights only.
+Ctrl-C (SIGINT) or SIGTERM stops after the iteration in progress, writes ``latest.pth`` and exits
+with 130 / 143; a second one stops at once.
 """
 import argparse
 import os
@@ -37,7 +39,7 @@ def parse_args(argv=None):
 def main(argv=None):
     args = parse_args(argv)
     from lidar3d.config import Config
-    from lidar3d.engine import Runner
+    from lidar3d.engine import Runner, TrainingInterrupted
 
     cfg = Config.fromfile(args.config)
     cfg.merge_from_dotlist(args.cfg_options)
@@ -55,7 +57,10 @@ def main(argv=None):
         cfg.deterministic = True
     apply_launch_arguments(args, cfg)
     runner = Runner.from_cfg(cfg, device=args.device)
-    runner.train()
+    try:
+        runner.train()
+    except TrainingInterrupted as stop:
+        sys.exit(128 + stop.signum)  # the shell's code for a process ended by that signal
     if runner.last_metrics:
         runner.log("final validation: " + ", ".join(f"{k}={v:.4f}" for k, v in runner.last_metrics.items()))
 

@@ -5,3 +5,4 @@ Importing this package registers the optimizers (OPTIMIZERS), schedules (SCHEDUL
 from . import optimizers, schedulers  # noqa: F401
 from .hooks import CheckpointHook, EvalHook, Hook, LoggerHook, LRSchedulerHook  # noqa: F401
 from .runner import Runner  # noqa: F401
+from .stop_request import StopRequest, TrainingInterrupted  # noqa: F401

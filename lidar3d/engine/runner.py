@@ -22,6 +22,7 @@ from __future__ import annotations
 import copy
 import importlib
 import os
+import signal
 import time
 import warnings
 from typing import Any, Dict, List, Optional, Tuple, Union
@@ -44,6 +45,7 @@ from .sampler import EvalSampler, TrainSampler
 from .schedulers import ParamScheduler
 from .seeded_dataset import SeededDataset
 from .seeding import get_rng_state, set_random_seed, set_rng_state
+from .stop_request import StopRequest, TrainingInterrupted
 from tqdm import tqdm
 
 DATALOADER_TYPES = dict(batch_size=int, num_workers=int, shuffle=bool, dataset=Any, drop_last=bool,
@@ -176,6 +178,8 @@ class Runner:
         self.inner_iter = 0   # batches completed in the current epoch
         self.training = False
         self._in_epoch = False
+        self._stop_request = StopRequest()  # replaced by an active one while train() runs
+        self._stopped = False
         self.best: Dict[str, Any] = {}
         self.last_metrics: Dict[str, float] = {}
         self.optimizer: Optional[torch.optim.Optimizer] = None
@@ -456,14 +460,17 @@ class Runner:
             key = "train_cfg.max_epochs" if self.by_epoch else "train_cfg.max_iters"
             self.log(f"the run in {self.work_dir} is already finished ({where}); nothing to train "
                      f"(raise {key} to continue it)")
-        self.training = True
+        self.training, self._stopped = True, False
         self.call_hook("before_run")
         self.model.train()
         loader = self.train_dataloader
-        # An epoch loop also finishes an epoch whose batches were all done before a resume (its
-        # validation and checkpoint were still to come); an iteration loop stops at max_iters.
-        while self.epoch < self.max_epochs if self.by_epoch else self.iter < self.max_iters:
-            self._train_epoch(loader)
+        with StopRequest() as self._stop_request:
+            # An epoch loop also finishes an epoch whose batches were all done before a resume (its
+            # validation and checkpoint were still to come); an iteration loop stops at max_iters.
+            while not self._stopped and (self.epoch < self.max_epochs if self.by_epoch else self.iter < self.max_iters):
+                self._train_epoch(loader)
+            if self._stopped:
+                self._stop_cleanly()
         self.call_hook("after_run")
         self.training = False
         dist.barrier()
@@ -487,12 +494,24 @@ class Runner:
             self.iter += 1
             self.inner_iter += 1
             self.call_hook("after_train_iter", idx, batch, outputs)
-        if self.inner_iter >= self.iters_per_epoch:  # a complete epoch (iteration loops may stop inside one)
+            if dist.any_across_ranks(self._stop_request.requested, self.device):
+                self._stopped = True
+                break
+        if self.inner_iter >= self.iters_per_epoch and not self._stopped:  # a complete epoch (iteration loops may stop inside one)
             self.epoch += 1
             self.inner_iter = 0
             self._in_epoch = False
             self.call_hook("after_train_epoch")
         self._in_epoch = False
+
+    def _stop_cleanly(self) -> None:
+        """After a stop signal: let the hooks save (``after_interrupt``), then raise TrainingInterrupted."""
+        self.call_hook("after_interrupt")
+        self.training = False
+        name = self._stop_request.name or "a stop signal on another rank"
+        where = f"iteration {self.iter} (epoch {self.epoch + 1}, batch {self.inner_iter})"
+        self.log(f"stopped by {name} after {where}; continue with --resume")
+        raise TrainingInterrupted(self._stop_request.signum or signal.SIGTERM, self.iter)
 
     def train_step(self, batch: Dict[str, Any]) -> Dict[str, float]:
         """Forward, loss check, backward, clip, step; returns the logged values as floats."""

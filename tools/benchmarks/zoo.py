@@ -34,6 +34,7 @@ import re
 import statistics
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -225,6 +226,10 @@ def train_seconds(log: List[dict]) -> float:
 def finished(work: str, row: Row) -> bool:
     n = _max_iters(work, row)
     return n is not None and os.path.exists(os.path.join(work, f"iter_{n}.pth"))
+
+
+STOPPED_EXIT_CODES = (128 + 2, 128 + 15)   # tools/train.py after SIGINT / SIGTERM, latest.pth saved
+STOPPED_MESSAGE = "zoo: stopped by a signal; each stopped run saved latest.pth, and the same command resumes it"
 
 
 def train(row: Row, seed: int, work: str, threads: int = 1, extra_env: Optional[Dict[str, str]] = None) -> None:
@@ -613,18 +618,32 @@ def run(args) -> dict:
         row = [r for r in fam.rows if r.name == row_name][0]
         return evaluate(fam, row, int(seed), run_dir(root, row, int(seed)))
     todo = _select(args)
+    stopped = threading.Event()   # a training stopped by SIGINT / SIGTERM: start no further run
 
     def one(item):
         name, fam, row, seed = item
         work = run_dir(root, row, seed)
+        if stopped.is_set():
+            return item, None
         if not args.collect and not finished(work, row):
-            train(row, seed, work, args.train_threads or fam.train_threads, fam.train_env)
+            try:
+                train(row, seed, work, args.train_threads or fam.train_threads, fam.train_env)
+            except subprocess.CalledProcessError as e:
+                if e.returncode not in STOPPED_EXIT_CODES:
+                    raise
+                stopped.set()
         if not finished(work, row):
             return item, None
         return item, _evaluate_in_child(name, row, seed, root)
 
-    with ThreadPoolExecutor(max_workers=max(1, args.jobs)) as pool:
+    pool = ThreadPoolExecutor(max_workers=max(1, args.jobs))
+    try:
         done = list(pool.map(one, todo))
+    except KeyboardInterrupt:     # Ctrl-C reaches the trainings too: wait while they save latest.pth
+        stopped.set()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise SystemExit(STOPPED_MESSAGE)
+    pool.shutdown()
     records, curves = _load_records(), _load_curves()
     for (name, fam, row, seed), ev in done:
         if ev is None:
@@ -644,4 +663,6 @@ def run(args) -> dict:
         _save_records(records)
         _save_curves(curves)
         write_results({n: FAMILIES[n] for n in {t[0] for t in todo}}, records, curves)
+    if stopped.is_set():
+        raise SystemExit(STOPPED_MESSAGE)
     return {f"{n}/{row.name}/s{s}": (ev or {}).get("test", "not finished") for (n, _, row, s), ev in done}

@@ -4,7 +4,8 @@
   ``iter_N.pth`` and point ``latest.pth`` at the same state.
 * ``iter_interval``: in an epoch loop, also refresh ``latest.pth`` every N iterations mid-epoch; the
   checkpoint records the position in the epoch so ``--resume`` continues exactly there (a process
-  killed mid-epoch loses at most N iterations).
+  killed mid-epoch loses at most N iterations; one stopped by SIGINT or SIGTERM loses none: it
+  writes ``latest.pth`` after the iteration in progress).
 * ``save_best``: ``'auto'`` (the evaluator's primary metric), a metric name, or None; ``rule``
   ``'greater'`` or ``'less'``; by default the metric's ``primary_rule`` for its primary value, and for
   other names 'less' when the name contains loss, err, mse or mae, else 'greater'. One best file is kept.
@@ -90,6 +91,11 @@ class CheckpointHook(Hook):
     def after_run(self, runner) -> None:
         if self.save_last and runner.iter != self._last_saved_iter:
             self._save(runner, f"epoch_{runner.epoch}.pth" if self.by_epoch else f"iter_{runner.iter}.pth")
+
+    def after_interrupt(self, runner) -> None:
+        if runner.iter != self._last_saved_iter:
+            self._save(runner, None)
+        runner.log(f"latest.pth holds iteration {runner.iter} (epoch {runner.epoch + 1}, batch {runner.inner_iter})")
 
     # -- best ----------------------------------------------------------------------------------
     def after_val(self, runner, metrics) -> None:

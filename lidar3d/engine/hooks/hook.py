@@ -5,7 +5,8 @@ LoggerHook 60, so within one event the LR is set first, validation runs before c
 checkpoints see fresh metrics) and logging comes last. Counters on the runner at each event:
 ``runner.iter`` (iterations done, including the current one in ``after_train_iter``),
 ``runner.epoch`` (epochs done; the current epoch's index during the epoch), ``runner.inner_iter``
-(batches done in this epoch).
+(batches done in this epoch). A run stopped by SIGINT / SIGTERM gets ``after_interrupt`` in place
+of ``after_run``, between two iterations.
 """
 from __future__ import annotations
 
@@ -28,6 +29,9 @@ class Hook:
     def after_val(self, runner, metrics: Dict[str, float]) -> None: ...
 
     def after_run(self, runner) -> None: ...
+
+    def after_interrupt(self, runner) -> None:
+        """A stop signal ended training between iterations (instead of ``after_run``): save what must not be lost."""
 
     def every_n_iters(self, runner, n: int) -> bool:
         return n > 0 and runner.iter % n == 0

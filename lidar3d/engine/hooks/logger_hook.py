@@ -133,3 +133,5 @@ class LoggerHook(Hook):
                 self._bar = None
             if self._writer is not None:
                 self._writer.close()
+
+    after_interrupt = after_run
