@@ -19,9 +19,11 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 def _train(cfg_dict, path, *extra):
     Config(cfg_dict).dump(str(path))
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.path.join(REPO, "tests"), REPO]), OMP_NUM_THREADS="1")
-    # A session of its own, so that a signal sent to the process group reaches this run only.
+    # A session of its own, so that a signal sent to the process group reaches this run only, and
+    # SIGINT as in a terminal even where the tests run as a background job (which ignores it).
     return subprocess.run([sys.executable, os.path.join(REPO, "tools", "train.py"), str(path), "--device", "cpu",
-                           *extra], env=env, capture_output=True, text=True, timeout=120, start_new_session=True)
+                           *extra], env=env, capture_output=True, text=True, timeout=120, start_new_session=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _cfg(work_dir, num_workers, kill_at=None, signal_hook=None):

@@ -28,7 +28,9 @@ class StopRequest:
         for name in STOP_SIGNALS:
             sig = getattr(signal, name, None)
             previous = signal.getsignal(sig) if sig is not None else None
-            if previous is None:  # no such signal here, or a handler installed outside Python
+            # No such signal here, a handler installed outside Python, or a signal the process was
+            # started to ignore (SIGINT of a background job `cmd &`): leave it as it is.
+            if previous is None or previous is signal.SIG_IGN:
                 continue
             signal.signal(sig, self._handle)
             self._previous[sig] = previous
