@@ -160,8 +160,9 @@ FAMILIES: Dict[str, Family] = {
               "encoder and a 4-layer decoder of 128 channels with 64 queries, batch 4, 6000 iterations of "
               "warm-up + cosine AdamW (lr 5e-4) instead of 200 epochs. 3DETR-m masks the encoder's Full "
               "attention to 0.16 / 0.64 / 1.44 m and pools 512 -> 256 points after its first layer; at this size "
-              "those radii reach 4-5x fewer tokens than at 2048 / 1024 tokens, so the scaled row doubles them "
-              "to 0.32 / 1.28 / 2.88 m (docs/benchmarks.md, \"3DETR-m: tokens within the distance masks\").",
+              "those radii reach 4-5x fewer tokens than at 2048 / 1024 tokens, so the scaled row, a one-seed check "
+              "of the radii rather than a thesis variant, doubles them to 0.32 / 1.28 / 2.88 m (docs/benchmarks.md, "
+              "\"3DETR-m: tokens within the distance masks\").",
         train_env=_KEEP_FREED_MEMORY, train_threads=2),
     "sim2d": Family(
         title="2D laser: accuracy on Sim2DLaser",
